@@ -1,0 +1,467 @@
+//! Problem files (TOML): parsing, defaults, `--set` overrides and validation.
+//!
+//! Unknown keys are rejected with their line; every value is range-checked with a message that
+//! names the key, the value and the allowed range. See the README for the keys.
+
+use crate::continuation::Settings;
+use crate::hbm::Form;
+use crate::model::{Harmonic, Model, RangeError};
+use crate::solver::{Method, SolverSettings};
+use crate::stability::StabilitySettings;
+use crate::sweep::SweepConfig;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A problem-file error, naming the file (or the `--set` argument), the key and the line.
+#[derive(Debug, thiserror::Error)]
+pub enum ProblemError {
+    #[error("cannot read problem file {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}{}: {source}", line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    Range {
+        file: String,
+        line: Option<usize>,
+        source: RangeError,
+    },
+    #[error("--set {arg}: {message}")]
+    Override { arg: String, message: String },
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawModel {
+    b: Option<f64>,
+    alpha: Option<f64>,
+    fe: Option<f64>,
+    fpm: Option<f64>,
+    fpv: Option<f64>,
+    xi_h: Option<f64>,
+    mu1: Option<f64>,
+    mu2: Option<f64>,
+    stiffness_phase_deg: Option<f64>,
+    error_phase_deg: Option<f64>,
+    pressure_angle_deg: Option<f64>,
+    pitch_cone_angle_deg: Option<f64>,
+    support_k: Option<f64>,
+    support_xi: Option<f64>,
+    support_k_pinion: Option<[f64; 3]>,
+    support_k_gear: Option<[f64; 3]>,
+    support_xi_pinion: Option<[f64; 3]>,
+    support_xi_gear: Option<[f64; 3]>,
+    stiffness_harmonics: Option<Vec<f64>>,
+    stiffness_harmonic_phases_deg: Option<Vec<f64>>,
+    error_harmonics: Option<Vec<f64>>,
+    error_harmonic_phases_deg: Option<Vec<f64>>,
+}
+
+#[derive(Deserialize, Default, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+enum RawMethod {
+    #[default]
+    Df,
+    Aft,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSweep {
+    omega_min: Option<f64>,
+    omega_max: Option<f64>,
+    method: Option<RawMethod>,
+    harmonics: Option<i64>,
+    samples: Option<i64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawContinuation {
+    ds: Option<f64>,
+    ds_min: Option<f64>,
+    ds_max: Option<f64>,
+    max_domega: Option<f64>,
+    max_angle_deg: Option<f64>,
+    max_steps: Option<i64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSolver {
+    method: Option<Method>,
+    tol: Option<f64>,
+    max_iter: Option<i64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawStability {
+    copy_tol: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawProblem {
+    #[serde(default)]
+    model: RawModel,
+    #[serde(default)]
+    sweep: RawSweep,
+    #[serde(default)]
+    continuation: RawContinuation,
+    #[serde(default)]
+    solver: RawSolver,
+    #[serde(default)]
+    stability: RawStability,
+}
+
+/// A fully validated problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    /// Name (the file stem), used for the default output directory.
+    pub name: String,
+    pub model: Model,
+    pub sweep: SweepConfig,
+}
+
+fn count(key: &str, v: i64, min: i64) -> Result<usize, RangeError> {
+    if v >= min {
+        Ok(v as usize)
+    } else {
+        Err(RangeError::new(
+            key,
+            v as f64,
+            format!("an integer >= {min}"),
+        ))
+    }
+}
+
+fn harmonics(
+    amp_key: &str,
+    amps: Option<Vec<f64>>,
+    phase_key: &str,
+    phases: Option<Vec<f64>>,
+) -> Result<Vec<Harmonic>, RangeError> {
+    let amps = amps.unwrap_or_default();
+    let phases = phases.unwrap_or_else(|| vec![0.0; amps.len()]);
+    if phases.len() != amps.len() {
+        return Err(RangeError {
+            key: phase_key.into(),
+            value: phases.len() as f64,
+            allowed: format!("one phase per entry of {amp_key} ({} entries)", amps.len()),
+            reason: "list length differs".into(),
+        });
+    }
+    Ok(amps
+        .into_iter()
+        .zip(phases)
+        .map(|(amplitude, phase_deg)| Harmonic {
+            amplitude,
+            phase_deg,
+        })
+        .collect())
+}
+
+impl RawProblem {
+    fn build(self, name: &str) -> Result<Problem, RangeError> {
+        let m = self.model;
+        let d = Model::default();
+        let mut model = Model {
+            b: m.b.unwrap_or(d.b),
+            alpha: m.alpha.unwrap_or(d.alpha),
+            fe: m.fe.unwrap_or(d.fe),
+            fpm: m.fpm.unwrap_or(d.fpm),
+            fpv: m.fpv.unwrap_or(d.fpv),
+            xi_h: m.xi_h.unwrap_or(d.xi_h),
+            mu1: m.mu1.unwrap_or(d.mu1),
+            mu2: m.mu2.unwrap_or(d.mu2),
+            stiffness_phase_deg: m.stiffness_phase_deg.unwrap_or(d.stiffness_phase_deg),
+            error_phase_deg: m.error_phase_deg.unwrap_or(d.error_phase_deg),
+            pressure_angle_deg: m.pressure_angle_deg.unwrap_or(d.pressure_angle_deg),
+            pitch_cone_angle_deg: m.pitch_cone_angle_deg.unwrap_or(d.pitch_cone_angle_deg),
+            support_k: d.support_k,
+            support_xi: d.support_xi,
+            stiffness_harmonics: harmonics(
+                "model.stiffness_harmonics",
+                m.stiffness_harmonics,
+                "model.stiffness_harmonic_phases_deg",
+                m.stiffness_harmonic_phases_deg,
+            )?,
+            error_harmonics: harmonics(
+                "model.error_harmonics",
+                m.error_harmonics,
+                "model.error_harmonic_phases_deg",
+                m.error_harmonic_phases_deg,
+            )?,
+        };
+        if let Some(k) = m.support_k {
+            model.support_k = [[k; 3]; 2];
+        }
+        if let Some(x) = m.support_xi {
+            model.support_xi = [[x; 3]; 2];
+        }
+        if let Some(v) = m.support_k_pinion {
+            model.support_k[0] = v;
+        }
+        if let Some(v) = m.support_k_gear {
+            model.support_k[1] = v;
+        }
+        if let Some(v) = m.support_xi_pinion {
+            model.support_xi[0] = v;
+        }
+        if let Some(v) = m.support_xi_gear {
+            model.support_xi[1] = v;
+        }
+        model.validate()?;
+
+        let s = self.sweep;
+        let dflt = SweepConfig::default();
+        let form = match s.method.unwrap_or_default() {
+            RawMethod::Df => {
+                if let Some(h) = s.harmonics {
+                    if h != 1 {
+                        return Err(RangeError::new(
+                            "sweep.harmonics",
+                            h as f64,
+                            "1 with method = \"df\" (use method = \"aft\" for more)",
+                        ));
+                    }
+                }
+                Form::Df
+            }
+            RawMethod::Aft => {
+                let h = count("sweep.harmonics", s.harmonics.unwrap_or(9), 1)?;
+                let n = match s.samples {
+                    Some(n) => count("sweep.samples", n, 1)?,
+                    None => Form::default_samples(h),
+                };
+                Form::Aft {
+                    harmonics: h,
+                    samples: n,
+                }
+            }
+        };
+        let c = self.continuation;
+        let dc = Settings::default();
+        let continuation = Settings {
+            ds: c.ds.unwrap_or(dc.ds),
+            ds_min: c.ds_min.unwrap_or(dc.ds_min),
+            ds_max: c.ds_max.unwrap_or(dc.ds_max),
+            max_dparam: c.max_domega.unwrap_or(dc.max_dparam),
+            max_angle_deg: c.max_angle_deg.unwrap_or(dc.max_angle_deg),
+            max_steps: match c.max_steps {
+                Some(v) => count("continuation.max_steps", v, 10)?,
+                None => dc.max_steps,
+            },
+            locate_tol: dc.locate_tol,
+        };
+        let so = self.solver;
+        let ds = SolverSettings::default();
+        let solver = SolverSettings {
+            method: so.method.unwrap_or(ds.method),
+            tol: so.tol.unwrap_or(ds.tol),
+            max_iter: match so.max_iter {
+                Some(v) => count("solver.max_iter", v, 1)?,
+                None => ds.max_iter,
+            },
+        };
+        let stability = StabilitySettings {
+            copy_tol: self
+                .stability
+                .copy_tol
+                .unwrap_or(StabilitySettings::default().copy_tol),
+        };
+        let sweep = SweepConfig {
+            omega_min: s.omega_min.unwrap_or(dflt.omega_min),
+            omega_max: s.omega_max.unwrap_or(dflt.omega_max),
+            form,
+            continuation,
+            solver,
+            stability,
+        };
+        sweep.validate()?;
+        Ok(Problem {
+            name: name.to_string(),
+            model,
+            sweep,
+        })
+    }
+}
+
+/// The 1-based line of `key` (`section.key`, possibly with a suffix like ` (pinion x)`) in
+/// the TOML source, if it is written there plainly.
+pub fn key_line(src: &str, key: &str) -> Option<usize> {
+    let key = key.split([' ', '[']).next()?;
+    let (section, name) = key.split_once('.')?;
+    let mut current = String::new();
+    for (i, line) in src.lines().enumerate() {
+        let t = line.trim();
+        if let Some(rest) = t.strip_prefix('[') {
+            current = rest.trim_end_matches(']').trim().to_string();
+            continue;
+        }
+        if current == section {
+            if let Some((k, _)) = t.split_once('=') {
+                if k.trim() == name {
+                    return Some(i + 1);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Parse `section.key=value` and apply it to the document (value read as a TOML value, or as a
+/// bare string if it is not one).
+fn apply_override(doc: &mut toml::Table, arg: &str) -> Result<(), ProblemError> {
+    let err = |message: String| ProblemError::Override {
+        arg: arg.to_string(),
+        message,
+    };
+    let (key, value) = arg
+        .split_once('=')
+        .ok_or_else(|| err("expected section.key=value".into()))?;
+    let path: Vec<&str> = key.trim().split('.').collect();
+    if path.len() != 2 || path.iter().any(|p| p.is_empty()) {
+        return Err(err(format!(
+            "key `{}` must have the form section.key (e.g. model.b)",
+            key.trim()
+        )));
+    }
+    let value = value.trim();
+    let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(value.to_string())),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    let section = doc
+        .entry(path[0].to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let toml::Value::Table(t) = section else {
+        return Err(err(format!("`{}` is not a section", path[0])));
+    };
+    t.insert(path[1].to_string(), parsed);
+    Ok(())
+}
+
+/// Build a problem from TOML source. `file` names the source in messages; `overrides` are
+/// `section.key=value` strings applied on top (the `--set` option).
+pub fn parse_problem(
+    src: &str,
+    file: &str,
+    name: &str,
+    overrides: &[String],
+) -> Result<Problem, ProblemError> {
+    let raw: RawProblem = toml::from_str(src).map_err(|e| ProblemError::Parse {
+        file: file.to_string(),
+        message: e.to_string().trim_end().to_string(),
+    })?;
+    if overrides.is_empty() {
+        return raw.build(name).map_err(|e| ProblemError::Range {
+            file: file.to_string(),
+            line: key_line(src, &e.key),
+            source: e,
+        });
+    }
+    let mut doc: toml::Table = src
+        .parse()
+        .map_err(|e: toml::de::Error| ProblemError::Parse {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+    for o in overrides {
+        apply_override(&mut doc, o)?;
+        // Unknown keys and wrong types are attributed to the argument that introduced them.
+        let _: RawProblem =
+            doc.clone()
+                .try_into()
+                .map_err(|e: toml::de::Error| ProblemError::Override {
+                    arg: o.clone(),
+                    message: e.message().to_string(),
+                })?;
+    }
+    let raw: RawProblem = doc
+        .try_into()
+        .map_err(|e: toml::de::Error| ProblemError::Parse {
+            file: file.to_string(),
+            message: e.message().to_string(),
+        })?;
+    raw.build(name).map_err(|e| {
+        let key = e.key.split(' ').next().unwrap_or("").to_string();
+        match overrides
+            .iter()
+            .rev()
+            .find(|o| o.split_once('=').map(|(k, _)| k.trim()) == Some(key.as_str()))
+        {
+            Some(o) => ProblemError::Override {
+                arg: o.clone(),
+                message: e.to_string(),
+            },
+            None => ProblemError::Range {
+                file: file.to_string(),
+                line: key_line(src, &e.key),
+                source: e,
+            },
+        }
+    })
+}
+
+/// Read and parse a problem file.
+pub fn load_problem(path: &Path, overrides: &[String]) -> Result<Problem, ProblemError> {
+    let src = std::fs::read_to_string(path).map_err(|e| ProblemError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "problem".into());
+    parse_problem(&src, &path.display().to_string(), &name, overrides)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_key_names_key_and_line() {
+        let e = parse_problem("[model]\nb = 1.0\nbacklash = 2\n", "p.toml", "p", &[]).unwrap_err();
+        let s = e.to_string();
+        assert!(s.contains("backlash") && s.contains("line 3"), "{s}");
+    }
+
+    #[test]
+    fn range_error_names_key_value_line() {
+        let e = parse_problem("[model]\n\nb = -1.0\n", "p.toml", "p", &[]).unwrap_err();
+        let s = e.to_string();
+        assert!(
+            s.contains("model.b")
+                && s.contains("-1")
+                && s.contains("line 3")
+                && s.contains("b > 0"),
+            "{s}"
+        );
+    }
+
+    #[test]
+    fn override_sets_and_validates() {
+        let p =
+            parse_problem("[model]\nb = 1.0\n", "p.toml", "p", &["model.b=0.5".into()]).unwrap();
+        assert_eq!(p.model.b, 0.5);
+        let p = parse_problem("", "p.toml", "p", &["solver.method=broyden".into()]).unwrap();
+        assert_eq!(p.sweep.solver.method, Method::Broyden);
+        let e = parse_problem("", "p.toml", "p", &["model.b=-2".into()]).unwrap_err();
+        assert!(e.to_string().contains("--set model.b=-2"), "{e}");
+        let e = parse_problem("", "p.toml", "p", &["model.bb=2".into()]).unwrap_err();
+        assert!(e.to_string().contains("bb"), "{e}");
+    }
+
+    #[test]
+    fn stiffness_must_stay_positive() {
+        let e = parse_problem("[model]\nalpha = 1.2\n", "p.toml", "p", &[]).unwrap_err();
+        assert!(e.to_string().contains("model.alpha"), "{e}");
+    }
+}

@@ -1,0 +1,354 @@
+//! Eigenvalues of a general real matrix, the kernel of Hill's method (MODEL.md §5).
+//!
+//! Balancing (diagonal similarity by powers of two), Householder reduction to upper Hessenberg
+//! form, then the Francis implicit double-shift QR iteration with deflation, computing
+//! eigenvalues only (no Schur vectors are accumulated, which roughly halves the work compared
+//! with a full Schur decomposition). Each eigenvalue block gets an iteration cap; exceeding it is
+//! an error, never an endless loop.
+
+use num_complex::Complex64;
+
+/// The QR iteration did not converge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("QR iteration did not converge for a {n}×{n} matrix")]
+pub struct EigenError {
+    pub n: usize,
+}
+
+/// Eigenvalues of the `n × n` row-major matrix `a` (overwritten).
+pub fn eigenvalues(a: &mut [f64], n: usize) -> Result<Vec<Complex64>, EigenError> {
+    assert_eq!(a.len(), n * n);
+    let mut out = Vec::with_capacity(n);
+    if n == 0 {
+        return Ok(out);
+    }
+    balance(a, n);
+    hessenberg(a, n);
+    hqr(a, n, &mut out)?;
+    Ok(out)
+}
+
+/// Diagonal similarity scaling by powers of two so that rows and columns have comparable norms.
+fn balance(a: &mut [f64], n: usize) {
+    const RADIX: f64 = 2.0;
+    let sqrdx = RADIX * RADIX;
+    let mut done = false;
+    while !done {
+        done = true;
+        for i in 0..n {
+            let (mut r, mut c) = (0.0, 0.0);
+            for j in 0..n {
+                if j != i {
+                    c += a[j * n + i].abs();
+                    r += a[i * n + j].abs();
+                }
+            }
+            if c != 0.0 && r != 0.0 {
+                let mut g = r / RADIX;
+                let mut f = 1.0;
+                let s = c + r;
+                while c < g {
+                    f *= RADIX;
+                    c *= sqrdx;
+                }
+                g = r * RADIX;
+                while c > g {
+                    f /= RADIX;
+                    c /= sqrdx;
+                }
+                if (c + r) / f < 0.95 * s {
+                    done = false;
+                    let g = 1.0 / f;
+                    for j in 0..n {
+                        a[i * n + j] *= g;
+                    }
+                    for j in 0..n {
+                        a[j * n + i] *= f;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Householder reduction to upper Hessenberg form (similarity transform).
+fn hessenberg(a: &mut [f64], n: usize) {
+    let mut v = vec![0.0; n];
+    for k in 0..n.saturating_sub(2) {
+        let mut norm = 0.0;
+        for i in k + 1..n {
+            norm += a[i * n + k] * a[i * n + k];
+        }
+        let norm = norm.sqrt();
+        if norm == 0.0 {
+            continue;
+        }
+        let x0 = a[(k + 1) * n + k];
+        let alpha = if x0 > 0.0 { -norm } else { norm };
+        for i in k + 1..n {
+            v[i] = a[i * n + k];
+        }
+        v[k + 1] -= alpha;
+        let vv: f64 = (k + 1..n).map(|i| v[i] * v[i]).sum();
+        if vv == 0.0 {
+            continue;
+        }
+        let beta = 2.0 / vv;
+        // A ← (I − βvvᵀ)·A on rows k+1.., columns k..
+        for j in k..n {
+            let s: f64 = (k + 1..n).map(|i| v[i] * a[i * n + j]).sum::<f64>() * beta;
+            for i in k + 1..n {
+                a[i * n + j] -= s * v[i];
+            }
+        }
+        // A ← A·(I − βvvᵀ) on all rows, columns k+1..
+        for i in 0..n {
+            let row = &mut a[i * n..(i + 1) * n];
+            let s: f64 = (k + 1..n).map(|j| row[j] * v[j]).sum::<f64>() * beta;
+            for j in k + 1..n {
+                row[j] -= s * v[j];
+            }
+        }
+        // Exact zeros below the subdiagonal.
+        a[(k + 1) * n + k] = alpha;
+        for i in k + 2..n {
+            a[i * n + k] = 0.0;
+        }
+    }
+}
+
+#[inline]
+fn sign(a: f64, b: f64) -> f64 {
+    if b >= 0.0 {
+        a.abs()
+    } else {
+        -a.abs()
+    }
+}
+
+/// Francis double-shift QR on an upper Hessenberg matrix; eigenvalues appended to `out`.
+fn hqr(a: &mut [f64], n: usize, out: &mut Vec<Complex64>) -> Result<(), EigenError> {
+    let idx = |i: usize, j: usize| i * n + j;
+    let eps = f64::EPSILON;
+    let mut anorm = 0.0;
+    for i in 0..n {
+        for j in i.saturating_sub(1)..n {
+            anorm += a[idx(i, j)].abs();
+        }
+    }
+    let mut nn = n as isize - 1;
+    let mut t = 0.0;
+    while nn >= 0 {
+        let mut its = 0;
+        loop {
+            let nu = nn as usize;
+            // Look for a single small subdiagonal element.
+            let mut l = nu;
+            while l >= 1 {
+                let mut s = a[idx(l - 1, l - 1)].abs() + a[idx(l, l)].abs();
+                if s == 0.0 {
+                    s = anorm;
+                }
+                if a[idx(l, l - 1)].abs() <= eps * s {
+                    a[idx(l, l - 1)] = 0.0;
+                    break;
+                }
+                l -= 1;
+            }
+            let mut x = a[idx(nu, nu)];
+            if l == nu {
+                out.push(Complex64::new(x + t, 0.0));
+                nn -= 1;
+                break;
+            }
+            let mut y = a[idx(nu - 1, nu - 1)];
+            let mut w = a[idx(nu, nu - 1)] * a[idx(nu - 1, nu)];
+            if l == nu - 1 {
+                let p = 0.5 * (y - x);
+                let q = p * p + w;
+                let mut z = q.abs().sqrt();
+                x += t;
+                if q >= 0.0 {
+                    z = p + sign(z, p);
+                    let r1 = x + z;
+                    let r2 = if z != 0.0 { x - w / z } else { r1 };
+                    out.push(Complex64::new(r1, 0.0));
+                    out.push(Complex64::new(r2, 0.0));
+                } else {
+                    out.push(Complex64::new(x + p, z));
+                    out.push(Complex64::new(x + p, -z));
+                }
+                nn -= 2;
+                break;
+            }
+            if its >= 30 * n.max(10) {
+                return Err(EigenError { n });
+            }
+            if its > 0 && its % 10 == 0 {
+                // Exceptional shift.
+                t += x;
+                for i in 0..=nu {
+                    a[idx(i, i)] -= x;
+                }
+                let s = a[idx(nu, nu - 1)].abs() + a[idx(nu - 1, nu - 2)].abs();
+                x = 0.75 * s;
+                y = x;
+                w = -0.4375 * s * s;
+            }
+            its += 1;
+            // Form the shift and look for two consecutive small subdiagonal elements.
+            let mut m = nu - 2;
+            let (mut p, mut q, mut r);
+            loop {
+                let z = a[idx(m, m)];
+                let rr = x - z;
+                let ss = y - z;
+                p = (rr * ss - w) / a[idx(m + 1, m)] + a[idx(m, m + 1)];
+                q = a[idx(m + 1, m + 1)] - z - rr - ss;
+                r = a[idx(m + 2, m + 1)];
+                let s = p.abs() + q.abs() + r.abs();
+                p /= s;
+                q /= s;
+                r /= s;
+                if m == l {
+                    break;
+                }
+                let u = a[idx(m, m - 1)].abs() * (q.abs() + r.abs());
+                let v =
+                    p.abs() * (a[idx(m - 1, m - 1)].abs() + z.abs() + a[idx(m + 1, m + 1)].abs());
+                if u <= eps * v {
+                    break;
+                }
+                m -= 1;
+            }
+            for i in m + 2..=nu {
+                a[idx(i, i - 2)] = 0.0;
+                if i != m + 2 {
+                    a[idx(i, i - 3)] = 0.0;
+                }
+            }
+            // Double QR step on rows l..=nu and columns m..=nu.
+            for k in m..nu {
+                if k != m {
+                    p = a[idx(k, k - 1)];
+                    q = a[idx(k + 1, k - 1)];
+                    r = if k != nu - 1 {
+                        a[idx(k + 2, k - 1)]
+                    } else {
+                        0.0
+                    };
+                    x = p.abs() + q.abs() + r.abs();
+                    if x != 0.0 {
+                        p /= x;
+                        q /= x;
+                        r /= x;
+                    }
+                }
+                let s = sign((p * p + q * q + r * r).sqrt(), p);
+                if s != 0.0 {
+                    if k == m {
+                        if l != m {
+                            a[idx(k, k - 1)] = -a[idx(k, k - 1)];
+                        }
+                    } else {
+                        a[idx(k, k - 1)] = -s * x;
+                    }
+                    p += s;
+                    x = p / s;
+                    y = q / s;
+                    let z = r / s;
+                    q /= p;
+                    r /= p;
+                    for j in k..=nu {
+                        let mut pp = a[idx(k, j)] + q * a[idx(k + 1, j)];
+                        if k != nu - 1 {
+                            pp += r * a[idx(k + 2, j)];
+                            a[idx(k + 2, j)] -= pp * z;
+                        }
+                        a[idx(k + 1, j)] -= pp * y;
+                        a[idx(k, j)] -= pp * x;
+                    }
+                    let mmin = nu.min(k + 3);
+                    for i in l..=mmin {
+                        let mut pp = x * a[idx(i, k)] + y * a[idx(i, k + 1)];
+                        if k != nu - 1 {
+                            pp += z * a[idx(i, k + 2)];
+                            a[idx(i, k + 2)] -= pp * r;
+                        }
+                        a[idx(i, k + 1)] -= pp * q;
+                        a[idx(i, k)] -= pp;
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    fn sorted(mut v: Vec<Complex64>) -> Vec<Complex64> {
+        v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+        v
+    }
+
+    #[test]
+    fn matches_nalgebra_on_random_matrices() {
+        let mut seed = 7u64;
+        for &n in &[1usize, 2, 3, 5, 12, 18, 40, 76] {
+            for _ in 0..5 {
+                let data: Vec<f64> = (0..n * n).map(|_| lcg(&mut seed)).collect();
+                let m = nalgebra::DMatrix::from_row_slice(n, n, &data);
+                let reference = sorted(m.complex_eigenvalues().iter().copied().collect());
+                let mut a = data.clone();
+                let ours = sorted(eigenvalues(&mut a, n).unwrap());
+                assert_eq!(ours.len(), n);
+                // Match each reference eigenvalue to the nearest of ours.
+                for z in &reference {
+                    let d = ours
+                        .iter()
+                        .map(|w| (w - z).norm())
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        d < 1e-9 * (1.0 + z.norm()),
+                        "n={n}: {z} missing (distance {d})"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn companion_of_known_polynomial() {
+        // (s − 1)(s + 2)(s² + 2s + 5): roots 1, −2, −1 ± 2i.
+        // s⁴ + 3s³ + 5s² + s − 10.
+        let c = [3.0, 5.0, 1.0, -10.0];
+        let n = 4;
+        let mut a = vec![0.0; 16];
+        for j in 0..n {
+            a[j] = -c[j];
+        }
+        for i in 1..n {
+            a[i * n + i - 1] = 1.0;
+        }
+        let e = sorted(eigenvalues(&mut a, n).unwrap());
+        let want = sorted(vec![
+            Complex64::new(1.0, 0.0),
+            Complex64::new(-2.0, 0.0),
+            Complex64::new(-1.0, 2.0),
+            Complex64::new(-1.0, -2.0),
+        ]);
+        for (x, y) in e.iter().zip(&want) {
+            assert!((x - y).norm() < 1e-12, "{x} vs {y}");
+        }
+    }
+}

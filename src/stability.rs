@@ -1,0 +1,243 @@
+//! Stability of periodic solutions by Hill's method (MODEL.md §5).
+//!
+//! For a perturbation `v·e^{sτ}` of the harmonic coefficients, d/dτ becomes ∇ + s, giving the
+//! quadratic eigenproblem `(J + s·Δ1 + s²·Δ2)·v = 0` with J the full harmonic-balance Jacobian,
+//! `Δ1 = 2M∇ + C` and `Δ2 = M` (= I here), solved as the standard eigenproblem of the companion
+//! matrix `[[0, I], [−J, −Δ1]]`. It is posed on the exactly reduced [`Structure`]
+//! ([`crate::model::Model::structure_reduced`]), so for isotropic supports the companion matrix
+//! is 2·2·(2H+1) square instead of 2·7·(2H+1); the exponents of the uncoupled support
+//! combinations are added analytically (roots of `s² + c·s + k`).
+//!
+//! # Exponent selection
+//! The truncated problem has 2·n·(2H+1) eigenvalues, approximate copies `s + imΩ` of the 2n
+//! Floquet exponents. gearopt keeps the 2n with the smallest |Im s|, **skipping every eigenvalue
+//! that represents the same Floquet multiplier `exp(2πs/Ω)` as one already kept** (real parts
+//! equal and imaginary parts differing by a non-zero multiple of Ω, within `copy_tol`). This one
+//! rule handles
+//! - the band-edge trap of MODEL.md §5: at a period doubling the critical exponent sits on
+//!   |Im s| = Ω/2 where its copy `s − iΩ` is its own conjugate; the plain rule can keep both
+//!   members of that conjugate pair (one multiplier, counted twice) and drop the unstable one;
+//! - low Ω (Ω/2 below the natural frequencies with few harmonics), where several copies of the
+//!   same exponent have smaller |Im s| than the other exponents.
+//!
+//! Known failure modes: when the truncation is too short for the response (strong impacts with
+//! H = 1) copies are not accurate copies and the rule may keep two of one exponent; when two
+//! genuinely different multipliers coincide within `copy_tol` (e.g. just before a period
+//! doubling) one is replaced by a copy of the other, which leaves the stability verdict intact.
+//! The selected set is checked for consistency (2n exponents, closed under conjugation modulo
+//! iΩ); the check result is reported with every point, and time-domain Floquet multipliers are
+//! the independent confirmation.
+
+use crate::hbm::{basis, full_jacobian};
+use crate::linalg::eigenvalues;
+use crate::model::Structure;
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Settings of the exponent selection (problem-file section `[stability]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StabilitySettings {
+    /// Two Hill eigenvalues are copies of one Floquet multiplier when
+    /// `|T·(s − s') − 2πim| ≤ copy_tol` for some integer m ≠ 0 (T = 2π/Ω): a relative distance of
+    /// the multipliers.
+    pub copy_tol: f64,
+}
+
+impl Default for StabilitySettings {
+    fn default() -> Self {
+        StabilitySettings { copy_tol: 1e-3 }
+    }
+}
+
+/// How a periodic solution loses or gains stability (the critical Floquet multiplier).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Crossing {
+    /// Real multiplier through +1 (fold or branch point).
+    Fold,
+    /// Real multiplier through −1 (period doubling).
+    PeriodDoubling,
+    /// Complex pair through the unit circle (Neimark–Sacker, torus).
+    NeimarkSacker,
+}
+
+impl Crossing {
+    pub fn name(self) -> &'static str {
+        match self {
+            Crossing::Fold => "fold",
+            Crossing::PeriodDoubling => "period_doubling",
+            Crossing::NeimarkSacker => "neimark_sacker",
+        }
+    }
+}
+
+/// Floquet exponents of one periodic solution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stability {
+    /// The selected exponents of the coupled (reduced) system, 2n of them.
+    pub exponents: Vec<Complex64>,
+    /// Exponents of the uncoupled support combinations (unforced; they do not affect λ).
+    pub decoupled: Vec<Complex64>,
+    /// Largest real part among the coupled exponents.
+    pub max_re: f64,
+    /// The coupled exponent with the largest real part.
+    pub critical: Complex64,
+    /// All coupled exponents have negative real part.
+    pub stable: bool,
+    /// The selection passed its consistency check (count, conjugate closure modulo iΩ).
+    pub consistent: bool,
+    /// Number of eigenvalues skipped as copies of already selected multipliers.
+    pub skipped_copies: usize,
+}
+
+impl Stability {
+    /// Floquet multipliers `exp(2π·s/Ω)` of the coupled exponents.
+    pub fn multipliers(&self, omega: f64) -> Vec<Complex64> {
+        let t = 2.0 * PI / omega;
+        self.exponents.iter().map(|s| (s * t).exp()).collect()
+    }
+
+    /// Kind of the critical multiplier (for a point where stability changes).
+    pub fn crossing(&self, omega: f64) -> Crossing {
+        let t = 2.0 * PI / omega;
+        // Angle of the multiplier, folded to [0, π].
+        let ang = (self.critical.im * t).rem_euclid(2.0 * PI);
+        let ang = if ang > PI { 2.0 * PI - ang } else { ang };
+        if ang < 0.05 {
+            Crossing::Fold
+        } else if ang > PI - 0.05 {
+            Crossing::PeriodDoubling
+        } else {
+            Crossing::NeimarkSacker
+        }
+    }
+}
+
+/// Why the eigenvalue computation failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("Hill eigenvalue computation did not converge at Ω = {omega} (size {size})")]
+pub struct StabilityError {
+    pub omega: f64,
+    pub size: usize,
+}
+
+/// Same Floquet multiplier: `|T·Δs − 2πim| ≤ tol` for an integer m ≠ 0.
+fn same_multiplier(a: Complex64, b: Complex64, omega: f64, tol: f64) -> bool {
+    let d = a - b;
+    let t = 2.0 * PI / omega;
+    let m = (d.im / omega).round();
+    if m == 0.0 {
+        return false;
+    }
+    let re = d.re * t;
+    let im = d.im * t - 2.0 * PI * m;
+    re.hypot(im) <= tol
+}
+
+/// Floquet exponents by Hill's method at Ω, for the structure `s` and the mesh-force Jacobian
+/// `dp = ∂P/∂λ` of the harmonic-balance form.
+pub fn hill(
+    s: &Structure,
+    omega: f64,
+    dp: &DMatrix<f64>,
+    settings: &StabilitySettings,
+) -> Result<Stability, StabilityError> {
+    let nh = dp.nrows();
+    let h = basis::harmonics_of(nh);
+    let dofs = s.dofs();
+    let n = dofs * nh;
+    let mut j = DMatrix::zeros(n, n);
+    full_jacobian(s, omega, dp, &mut j);
+    // Damping matrix C = Im D(ω=1) (D = K − ω²M + iωC), placed on every harmonic, plus 2∇.
+    let (d1, _) = s.dynamic_stiffness(1.0);
+    let mut c = DMatrix::zeros(dofs, dofs);
+    c[(0, 0)] = d1.ll.im;
+    for o in 0..s.oscillators.len() {
+        c[(0, o + 1)] = d1.lo[o].im;
+        c[(o + 1, 0)] = d1.ol[o].im;
+        c[(o + 1, o + 1)] = d1.oo[o].im;
+    }
+    // Companion matrix, row-major, 2n × 2n.
+    let m = 2 * n;
+    let mut a = vec![0.0; m * m];
+    for i in 0..n {
+        a[i * m + n + i] = 1.0;
+    }
+    for r in 0..n {
+        for col in 0..n {
+            a[(n + r) * m + col] = -j[(r, col)];
+        }
+    }
+    for p in 0..dofs {
+        for q in 0..dofs {
+            if c[(p, q)] != 0.0 {
+                for k in 0..nh {
+                    a[(n + p * nh + k) * m + n + q * nh + k] -= c[(p, q)];
+                }
+            }
+        }
+        for k in 1..=h {
+            let w = 2.0 * k as f64 * omega;
+            let (ic, is) = (n + p * nh + 2 * k - 1, n + p * nh + 2 * k);
+            // −2∇: ∇ maps (c, s) → (hΩ·s, −hΩ·c).
+            a[ic * m + is] -= w;
+            a[is * m + ic] += w;
+        }
+    }
+    let mut eig = eigenvalues(&mut a, m).map_err(|_| StabilityError { omega, size: m })?;
+    eig.sort_by(|x, y| {
+        x.im.abs()
+            .total_cmp(&y.im.abs())
+            .then(y.re.total_cmp(&x.re))
+    });
+    let want = 2 * dofs;
+    let mut selected: Vec<Complex64> = Vec::with_capacity(want);
+    let mut skipped = 0;
+    for z in eig {
+        if selected.len() == want {
+            break;
+        }
+        if selected
+            .iter()
+            .any(|&q| same_multiplier(z, q, omega, settings.copy_tol))
+        {
+            skipped += 1;
+            continue;
+        }
+        selected.push(z);
+    }
+    let consistent = selected.len() == want
+        && selected.iter().all(|&z| {
+            let zc = z.conj();
+            selected.iter().any(|&q| {
+                (q - zc).norm() <= 1e-6 * (1.0 + zc.norm())
+                    || same_multiplier(q, zc, omega, settings.copy_tol)
+            })
+        });
+    let mut decoupled = Vec::new();
+    for &(k, c, mult) in &s.decoupled {
+        // Roots of s² + c·s + k = 0.
+        let disc = Complex64::new(c * c - 4.0 * k, 0.0).sqrt();
+        for _ in 0..mult {
+            decoupled.push((-c + disc) * 0.5);
+            decoupled.push((-c - disc) * 0.5);
+        }
+    }
+    let critical = selected
+        .iter()
+        .copied()
+        .max_by(|x, y| x.re.total_cmp(&y.re))
+        .unwrap_or(Complex64::new(f64::NAN, 0.0));
+    let max_re = critical.re;
+    Ok(Stability {
+        exponents: selected,
+        decoupled,
+        max_re,
+        critical,
+        stable: max_re < 0.0,
+        consistent,
+        skipped_copies: skipped,
+    })
+}

@@ -1,0 +1,513 @@
+//! Frequency response over [Ω_min, Ω_max]: one continuation branch through every fold, with the
+//! stability, λ extremes and impact index of every point, located folds, grazing points and
+//! bifurcations, and the summaries a designer reads: jump intervals, peak, impact intervals
+//! (MODEL.md §4–6).
+
+use crate::continuation::{self, Branch, Point, PointKind, Settings};
+use crate::hbm::{basis, Form, Hbm};
+use crate::impact::Impact;
+use crate::model::{Model, RangeError};
+use crate::solver::{SolveError, SolverSettings};
+use crate::stability::{hill, Crossing, Stability, StabilityError, StabilitySettings};
+use serde::Serialize;
+
+/// Everything that defines one frequency sweep besides the model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepConfig {
+    pub omega_min: f64,
+    pub omega_max: f64,
+    pub form: Form,
+    pub continuation: Settings,
+    pub solver: SolverSettings,
+    pub stability: StabilitySettings,
+}
+
+impl Default for SweepConfig {
+    fn default() -> Self {
+        SweepConfig {
+            omega_min: 0.05,
+            omega_max: 2.0,
+            form: Form::Df,
+            continuation: Settings::default(),
+            solver: SolverSettings::default(),
+            stability: StabilitySettings::default(),
+        }
+    }
+}
+
+impl SweepConfig {
+    /// Range checks; errors name the problem-file key.
+    pub fn validate(&self) -> Result<(), RangeError> {
+        use crate::model::check_range as c;
+        c(
+            "sweep.omega_min",
+            self.omega_min,
+            |v| v > 0.0,
+            "omega_min > 0",
+        )?;
+        c(
+            "sweep.omega_max",
+            self.omega_max,
+            |v| v > self.omega_min,
+            &format!("omega_max > omega_min = {}", self.omega_min),
+        )?;
+        if let Form::Aft { harmonics, samples } = self.form {
+            c(
+                "sweep.harmonics",
+                harmonics as f64,
+                |v| (1.0..=32.0).contains(&v),
+                "1 <= harmonics <= 32",
+            )?;
+            let min = crate::hbm::aft::min_samples(harmonics);
+            c(
+                "sweep.samples",
+                samples as f64,
+                |_| samples.is_power_of_two() && samples >= min,
+                &format!("a power of two >= {min} for {harmonics} harmonics"),
+            )?;
+        }
+        let s = &self.continuation;
+        c("continuation.ds", s.ds, |v| v > 0.0, "ds > 0")?;
+        c("continuation.ds_min", s.ds_min, |v| v > 0.0, "ds_min > 0")?;
+        c(
+            "continuation.ds_max",
+            s.ds_max,
+            |v| v >= s.ds_min,
+            &format!("ds_max >= ds_min = {}", s.ds_min),
+        )?;
+        c(
+            "continuation.max_domega",
+            s.max_dparam,
+            |v| v > 0.0,
+            "max_domega > 0",
+        )?;
+        c(
+            "continuation.max_angle_deg",
+            s.max_angle_deg,
+            |v| v > 0.0 && v < 90.0,
+            "0 < max_angle_deg < 90",
+        )?;
+        c(
+            "continuation.max_steps",
+            s.max_steps as f64,
+            |v| v >= 10.0,
+            "max_steps >= 10",
+        )?;
+        c(
+            "solver.tol",
+            self.solver.tol,
+            |v| v > 0.0 && v <= 1e-4,
+            "0 < tol <= 1e-4",
+        )?;
+        c(
+            "solver.max_iter",
+            self.solver.max_iter as f64,
+            |v| v >= 1.0,
+            "max_iter >= 1",
+        )?;
+        c(
+            "stability.copy_tol",
+            self.stability.copy_tol,
+            |v| v > 0.0 && v < 0.5,
+            "0 < copy_tol < 0.5",
+        )?;
+        Ok(())
+    }
+}
+
+/// A located event on the branch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Event {
+    /// Fold (limit point) in Ω.
+    Fold,
+    /// λmin = b: the teeth start to separate (impact index 0 ↔ 1).
+    Separation,
+    /// λmin = −b: back-side contact starts (1 ↔ 2).
+    BackContact,
+    /// λmax = b: drive-side contact is lost altogether.
+    DriveContactLoss,
+    /// Stability change other than at a fold.
+    Bifurcation(Crossing),
+}
+
+impl Event {
+    pub fn name(self) -> &'static str {
+        match self {
+            Event::Fold => "fold",
+            Event::Separation => "separation",
+            Event::BackContact => "back_contact",
+            Event::DriveContactLoss => "drive_contact_loss",
+            Event::Bifurcation(c) => c.name(),
+        }
+    }
+}
+
+/// One point of the frequency response.
+#[derive(Clone, Debug)]
+pub struct SweepPoint {
+    /// The continuation point: `y = [λ harmonics; Ω]`, tangent, arc length.
+    pub point: Point,
+    pub lambda_min: f64,
+    pub lambda_max: f64,
+    pub stability: Stability,
+    /// Asymptotically stable (false at folds and bifurcation points, which are marginal).
+    pub stable: bool,
+    pub impact: Impact,
+    pub event: Option<Event>,
+}
+
+impl SweepPoint {
+    pub fn omega(&self) -> f64 {
+        self.point.param()
+    }
+    pub fn lambda(&self) -> &[f64] {
+        self.point.x()
+    }
+    pub fn lambda_mean(&self) -> f64 {
+        self.point.y[0]
+    }
+    /// First-harmonic amplitude of λ (the paper's λa).
+    pub fn lambda_amp(&self) -> f64 {
+        basis::amplitude(self.lambda(), 1)
+    }
+}
+
+/// A fold of the branch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Fold {
+    pub omega: f64,
+    pub lambda_amp: f64,
+}
+
+/// A multi-valued interval between a pair of folds.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Jump {
+    pub omega_lo: f64,
+    pub omega_hi: f64,
+}
+
+/// Largest λ amplitude of the stable solutions.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Peak {
+    pub omega: f64,
+    pub lambda_amp: f64,
+}
+
+/// A stretch of the branch with one impact index I ≥ 1 (or no drive contact) and one stability.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ImpactInterval {
+    pub omega_lo: f64,
+    pub omega_hi: f64,
+    pub index: Impact,
+    pub stable: bool,
+}
+
+/// A stability change away from folds.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Bifurcation {
+    pub omega: f64,
+    pub lambda_amp: f64,
+    pub kind: Crossing,
+}
+
+/// Work counters of a sweep.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SweepStats {
+    pub points: usize,
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub corrector_iterations: usize,
+    pub evaluations: usize,
+    /// Points whose Hill exponent selection failed its consistency check.
+    pub hill_inconsistent: usize,
+}
+
+/// The result of [`sweep`].
+#[derive(Clone, Debug)]
+pub struct FrequencyResponse {
+    pub points: Vec<SweepPoint>,
+    pub folds: Vec<Fold>,
+    pub jumps: Vec<Jump>,
+    pub peak: Option<Peak>,
+    pub impacts: Vec<ImpactInterval>,
+    pub bifurcations: Vec<Bifurcation>,
+    pub stats: SweepStats,
+}
+
+/// Why a sweep failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    #[error(transparent)]
+    Range(#[from] RangeError),
+    #[error("no harmonic-balance solution at the start Ω = {omega} ({model}): {source}")]
+    Start {
+        omega: f64,
+        model: String,
+        source: SolveError,
+    },
+    #[error("continuation failed ({model}): {source}")]
+    Continuation {
+        model: String,
+        source: continuation::ContinuationError,
+    },
+    #[error(transparent)]
+    Stability(#[from] StabilityError),
+}
+
+/// Derived quantities of one branch point.
+fn analyse(sys: &mut Hbm, p: &Point, st: &StabilitySettings) -> Result<SweepPoint, StabilityError> {
+    let omega = p.param();
+    let lam = p.x();
+    let (lmin, lmax) = sys.lambda_extremes(lam);
+    let structure = sys.structure().clone();
+    let (_, dp) = sys.mesh_force(lam);
+    let stability = hill(&structure, omega, dp, st)?;
+    let b = sys.model().b;
+    Ok(SweepPoint {
+        point: p.clone(),
+        lambda_min: lmin,
+        lambda_max: lmax,
+        stable: stability.stable && p.kind != PointKind::Fold,
+        stability,
+        impact: Impact::classify(lmin, lmax, b),
+        event: (p.kind == PointKind::Fold).then_some(Event::Fold),
+    })
+}
+
+/// Event functions along the branch (grazing conditions of MODEL.md §6 and stability).
+fn event_value(sys: &mut Hbm, p: &Point, ev: Event, st: &StabilitySettings) -> f64 {
+    let b = sys.model().b;
+    match ev {
+        Event::Separation | Event::BackContact | Event::DriveContactLoss => {
+            let (lmin, lmax) = sys.lambda_extremes(p.x());
+            match ev {
+                Event::Separation => lmin - b,
+                Event::BackContact => lmin + b,
+                _ => lmax - b,
+            }
+        }
+        Event::Bifurcation(_) => {
+            let structure = sys.structure().clone();
+            let (_, dp) = sys.mesh_force(p.x());
+            hill(&structure, p.param(), dp, st)
+                .map(|s| s.max_re)
+                .unwrap_or(f64::NAN)
+        }
+        Event::Fold => p.tangent[p.tangent.len() - 1],
+    }
+}
+
+/// Trace the frequency response of `model` (MODEL.md §4): start from the contact solution at
+/// Ω_min, continue through every fold to Ω_max, analyse every point, locate events.
+pub fn sweep(model: &Model, cfg: &SweepConfig) -> Result<FrequencyResponse, SweepError> {
+    model.validate()?;
+    cfg.validate()?;
+    let mut sys = Hbm::new(model, &cfg.form);
+    let mut x = sys.linear_guess(cfg.omega_min);
+    continuation::solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).map_err(|e| {
+        SweepError::Start {
+            omega: cfg.omega_min,
+            model: model.describe(),
+            source: e,
+        }
+    })?;
+    let branch = continuation::trace(
+        &mut sys,
+        &x,
+        cfg.omega_min,
+        1.0,
+        (cfg.omega_min, cfg.omega_max),
+        &cfg.continuation,
+        &cfg.solver,
+    )
+    .map_err(|e| SweepError::Continuation {
+        model: model.describe(),
+        source: e,
+    })?;
+    analyse_branch(&mut sys, &branch, cfg)
+}
+
+/// Analyse a traced branch: per-point quantities, located events, summaries.
+pub fn analyse_branch(
+    sys: &mut Hbm,
+    branch: &Branch,
+    cfg: &SweepConfig,
+) -> Result<FrequencyResponse, SweepError> {
+    let st = cfg.stability;
+    let mut base = Vec::with_capacity(branch.points.len());
+    for p in &branch.points {
+        base.push(analyse(sys, p, &st)?);
+    }
+    // Locate grazing points and non-fold stability changes between consecutive points.
+    let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
+    for (k, a) in base.iter().enumerate() {
+        points.push(a.clone());
+        let Some(b) = base.get(k + 1) else { break };
+        let mut found: Vec<SweepPoint> = Vec::new();
+        let b_ = sys.model().b;
+        let candidates = [
+            (Event::Separation, a.lambda_min - b_, b.lambda_min - b_),
+            (Event::BackContact, a.lambda_min + b_, b.lambda_min + b_),
+            (
+                Event::DriveContactLoss,
+                a.lambda_max - b_,
+                b.lambda_max - b_,
+            ),
+        ];
+        for (ev, ga, gb) in candidates {
+            if ga * gb < 0.0 {
+                if let Some(p) = continuation::locate_event(
+                    sys,
+                    &a.point,
+                    &b.point,
+                    |s, q| event_value(s, q, ev, &st),
+                    &cfg.solver,
+                    cfg.continuation.locate_tol,
+                ) {
+                    let mut sp = analyse(sys, &p, &st)?;
+                    sp.event = Some(ev);
+                    found.push(sp);
+                }
+            }
+        }
+        let fold_adjacent = a.point.kind == PointKind::Fold || b.point.kind == PointKind::Fold;
+        if !fold_adjacent && a.stability.stable != b.stability.stable {
+            let probe = Event::Bifurcation(Crossing::Fold);
+            if let Some(p) = continuation::locate_event(
+                sys,
+                &a.point,
+                &b.point,
+                |s, q| event_value(s, q, probe, &st),
+                &cfg.solver,
+                cfg.continuation.locate_tol,
+            ) {
+                let mut sp = analyse(sys, &p, &st)?;
+                sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
+                sp.stable = false;
+                found.push(sp);
+            }
+        }
+        found.sort_by(|x, y| x.point.s.total_cmp(&y.point.s));
+        points.extend(found);
+    }
+    Ok(summarise(points, branch))
+}
+
+fn summarise(points: Vec<SweepPoint>, branch: &Branch) -> FrequencyResponse {
+    let n = points.first().map(|p| p.point.y.len() - 1).unwrap_or(0);
+    let folds: Vec<(usize, Fold)> = points
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.event == Some(Event::Fold))
+        .map(|(i, p)| {
+            (
+                i,
+                Fold {
+                    omega: p.omega(),
+                    lambda_amp: p.lambda_amp(),
+                },
+            )
+        })
+        .collect();
+    // A fold turns the branch back if the tangent's Ω component goes from + to −.
+    let turns_back = |i: usize| -> bool {
+        let before = points[..i]
+            .iter()
+            .rev()
+            .find(|p| p.event != Some(Event::Fold));
+        before.map(|p| p.point.tangent[n] > 0.0).unwrap_or(true)
+    };
+    let mut jumps = Vec::new();
+    let mut k = 0;
+    while k < folds.len() {
+        let (i, f) = folds[k];
+        if turns_back(i) {
+            if let Some(&(_, g)) = folds.get(k + 1) {
+                jumps.push(Jump {
+                    omega_lo: g.omega.min(f.omega),
+                    omega_hi: g.omega.max(f.omega),
+                });
+                k += 2;
+                continue;
+            }
+        }
+        k += 1;
+    }
+    // Peak over the stable solutions; a marginal point (fold, bifurcation) counts when it bounds
+    // a stable stretch, since the stable branch reaches it.
+    let usable = |i: usize| -> bool {
+        points[i].stable
+            || (points[i].event.is_some()
+                && ((i > 0 && points[i - 1].stable)
+                    || points.get(i + 1).map(|p| p.stable).unwrap_or(false)))
+    };
+    let peak = (0..points.len())
+        .filter(|&i| usable(i))
+        .max_by(|&a, &b| points[a].lambda_amp().total_cmp(&points[b].lambda_amp()))
+        .map(|i| Peak {
+            omega: points[i].omega(),
+            lambda_amp: points[i].lambda_amp(),
+        });
+    // Impact intervals: maximal stretches with one (impact, stability) where impact ≠ 0.
+    let mut impacts: Vec<ImpactInterval> = Vec::new();
+    let mut open: Option<ImpactInterval> = None;
+    for p in &points {
+        let w = p.omega();
+        // An event point at a boundary belongs to both neighbours' stretches.
+        let key = (p.impact, p.stable);
+        match open.as_mut() {
+            Some(iv) if (iv.index, iv.stable) == key => {
+                iv.omega_lo = iv.omega_lo.min(w);
+                iv.omega_hi = iv.omega_hi.max(w);
+            }
+            _ => {
+                if let Some(mut iv) = open.take() {
+                    // Close at this boundary point.
+                    iv.omega_lo = iv.omega_lo.min(w);
+                    iv.omega_hi = iv.omega_hi.max(w);
+                    impacts.push(iv);
+                }
+                if p.impact.impacts() {
+                    open = Some(ImpactInterval {
+                        omega_lo: w,
+                        omega_hi: w,
+                        index: p.impact,
+                        stable: p.stable,
+                    });
+                }
+            }
+        }
+    }
+    if let Some(iv) = open {
+        impacts.push(iv);
+    }
+    let bifurcations = points
+        .iter()
+        .filter_map(|p| match p.event {
+            Some(Event::Bifurcation(kind)) => Some(Bifurcation {
+                omega: p.omega(),
+                lambda_amp: p.lambda_amp(),
+                kind,
+            }),
+            _ => None,
+        })
+        .collect();
+    let stats = SweepStats {
+        points: points.len(),
+        steps: branch.steps,
+        rejected_steps: branch.rejected,
+        corrector_iterations: branch.iterations,
+        evaluations: branch.evaluations,
+        hill_inconsistent: points.iter().filter(|p| !p.stability.consistent).count(),
+    };
+    FrequencyResponse {
+        points,
+        folds: folds.into_iter().map(|(_, f)| f).collect(),
+        jumps,
+        peak,
+        impacts,
+        bifurcations,
+        stats,
+    }
+}
