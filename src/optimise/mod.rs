@@ -1,0 +1,2 @@
+//! Design optimisation (MODEL.md §4–6).
+pub mod subproblem;

@@ -1,0 +1,1 @@
+//! Trust-region subproblem solved with clarabel: placeholder, being written.

@@ -1,0 +1,1 @@
+//! Plots (PNG and SVG, rendered in memory): placeholder, being written.
