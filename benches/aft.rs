@@ -1,1 +1,56 @@
-fn main() {}
+//! Issue 4 target: full multi-harmonic (AFT) sweep of problems/paper.toml with H = 9 ≤ 50 ms.
+//! Also H = 1, 5, 15, and the continuation alone (no stability) for the breakdown.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gearopt::continuation::{solve_at, trace};
+use gearopt::hbm::{Form, Hbm};
+use gearopt::io::problem::load_problem;
+use gearopt::sweep::sweep;
+use std::path::Path;
+use std::time::Duration;
+
+fn bench(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
+    let base = load_problem(&path, &[]).expect("paper.toml");
+    let mut group = c.benchmark_group("sweep_paper_aft");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
+    for h in [1usize, 5, 9, 15] {
+        let mut p = base.clone();
+        p.sweep.form = Form::Aft {
+            harmonics: h,
+            samples: Form::default_samples(h),
+        };
+        let r = sweep(&p.model, &p.sweep).expect("sweep");
+        eprintln!(
+            "H = {h}: {} points, {} steps ({} rejected), {} corrector iterations",
+            r.stats.points, r.stats.steps, r.stats.rejected_steps, r.stats.corrector_iterations
+        );
+        group.bench_function(format!("H{h}_full"), |b| {
+            b.iter(|| sweep(&p.model, &p.sweep).unwrap())
+        });
+        let cfg = p.sweep.clone();
+        group.bench_function(format!("H{h}_continuation_only"), |b| {
+            b.iter(|| {
+                let mut sys = Hbm::new(&p.model, &cfg.form);
+                let mut x = sys.linear_guess(cfg.omega_min);
+                solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).unwrap();
+                trace(
+                    &mut sys,
+                    &x,
+                    cfg.omega_min,
+                    1.0,
+                    (cfg.omega_min, cfg.omega_max),
+                    &cfg.continuation,
+                    &cfg.solver,
+                )
+                .unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

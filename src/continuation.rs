@@ -127,6 +127,8 @@ pub struct Branch {
     pub evaluations: usize,
     /// Kinks of a piecewise-smooth residual stepped across.
     pub kinks: usize,
+    /// The branch closed on itself (an isola) instead of leaving the parameter range.
+    pub closed: bool,
 }
 
 impl Branch {
@@ -269,8 +271,9 @@ pub fn solve_at<S: Residual>(
 }
 
 /// Trace the branch through the converged solution `x0` at `p0`, in the direction of increasing
-/// p if `direction > 0`, until p leaves `[p_lo, p_hi]`; the last point is located exactly on the
-/// bound it crossed. Folds are located and inserted as [`PointKind::Fold`] points.
+/// p if `direction > 0`, until p leaves `[p_lo, p_hi]` (the last point is then located exactly
+/// on the bound it crossed) or the branch closes on itself ([`Branch::closed`], an isola). Folds
+/// are located and inserted as [`PointKind::Fold`] points.
 pub fn trace<S: Residual>(
     sys: &mut S,
     x0: &[f64],
@@ -411,6 +414,26 @@ pub fn trace<S: Residual>(
             }
             endp.kind = PointKind::End;
             branch.points.push(endp);
+            break;
+        }
+        // Back at the start, moving the same way: a closed branch (isola). Stop.
+        let start = &branch.points[0];
+        let dist: f64 =
+            p.y.iter()
+                .zip(&start.y)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+        let same_way: f64 = p
+            .tangent
+            .iter()
+            .zip(&start.tangent)
+            .map(|(a, b)| a * b)
+            .sum();
+        if branch.steps > 10 && dist < step && same_way > 0.0 {
+            p.kind = PointKind::End;
+            branch.points.push(p);
+            branch.closed = true;
             break;
         }
         branch.points.push(p);

@@ -1,7 +1,6 @@
 //! Impact index and solution state (MODEL.md §6).
 
 use serde::{Serialize, Serializer};
-use std::collections::BTreeSet;
 use std::fmt;
 
 /// Tooth-impact index of one periodic solution, from the extremes of λ over a period.
@@ -72,34 +71,69 @@ impl Serialize for Impact {
     }
 }
 
+impl Impact {
+    const ALL: [Impact; 4] = [
+        Impact::None,
+        Impact::Single,
+        Impact::Double,
+        Impact::NoDriveContact,
+    ];
+
+    fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+}
+
+/// A set of impact indices (ordered as 0, 1, 2, F), stored as bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub struct ImpactSet(u8);
+
+impl ImpactSet {
+    pub fn insert(&mut self, i: Impact) {
+        self.0 |= i.bit();
+    }
+    pub fn contains(&self, i: Impact) -> bool {
+        self.0 & i.bit() != 0
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0 == 0
+    }
+    pub fn len(&self) -> usize {
+        self.0.count_ones() as usize
+    }
+    /// The members in order 0, 1, 2, F.
+    pub fn iter(&self) -> impl Iterator<Item = Impact> + '_ {
+        Impact::ALL.into_iter().filter(|i| self.contains(*i))
+    }
+}
+
 /// State `n/I` of a point of a parameter plane: the number of coexisting stable periodic
 /// solutions and the set of their impact indices (MODEL.md §6).
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 pub struct State {
     pub n: usize,
-    pub impacts: BTreeSet<Impact>,
+    pub impacts: ImpactSet,
 }
 
 impl State {
     /// State from the impact indices of the stable solutions present.
     pub fn from_solutions(impacts: impl IntoIterator<Item = Impact>) -> State {
-        let mut n = 0;
-        let mut set = BTreeSet::new();
+        let mut s = State::default();
         for i in impacts {
-            n += 1;
-            set.insert(i);
+            s.n += 1;
+            s.impacts.insert(i);
         }
-        State { n, impacts: set }
+        s
     }
 
     /// Safe operation: exactly one stable solution, without impact.
     pub fn is_safe(&self) -> bool {
-        self.n == 1 && self.impacts.len() == 1 && self.impacts.contains(&Impact::None)
+        self.n == 1 && self.impacts.len() == 1 && self.impacts.contains(Impact::None)
     }
 
-    /// Label such as `1/0`, `2/0-1`, `0/-`.
-    pub fn label(&self) -> String {
-        let imp = if self.impacts.is_empty() {
+    /// The impact part of the label: `0`, `0-1`, … or `-` when there is no stable solution.
+    pub fn impacts_label(&self) -> String {
+        if self.impacts.is_empty() {
             "-".to_string()
         } else {
             self.impacts
@@ -107,8 +141,12 @@ impl State {
                 .map(|i| i.label())
                 .collect::<Vec<_>>()
                 .join("-")
-        };
-        format!("{}/{}", self.n, imp)
+        }
+    }
+
+    /// Label such as `1/0`, `2/0-1`, `0/-`.
+    pub fn label(&self) -> String {
+        format!("{}/{}", self.n, self.impacts_label())
     }
 }
 

@@ -177,7 +177,7 @@ impl Param {
 
 /// A parameter value outside its allowed range (MODEL.md §2; problem-file keys).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{key} = {value}: {reason} (allowed: {allowed})")]
+#[error("{key}{}: {reason} (allowed: {allowed})", if value.is_nan() { String::new() } else { format!(" = {value}") })]
 pub struct RangeError {
     /// Full problem-file key, e.g. `model.b`.
     pub key: String,
@@ -190,6 +190,7 @@ pub struct RangeError {
 }
 
 impl RangeError {
+    /// `value` is printed as given; NaN stands for a value that is missing or not a number.
     pub fn new(key: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
         let reason = if value.is_finite() {
             "out of range".to_string()

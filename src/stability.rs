@@ -43,11 +43,17 @@ pub struct StabilitySettings {
     /// `|T·(s − s') − 2πim| ≤ copy_tol` for some integer m ≠ 0 (T = 2π/Ω): a relative distance of
     /// the multipliers.
     pub copy_tol: f64,
+    /// Band-edge window `||Im s| − Ω/2| ≤ edge_tol·Ω` in which conjugate pairs are examined as
+    /// possible real negative multipliers (MODEL.md §5; see [`hill`]).
+    pub edge_tol: f64,
 }
 
 impl Default for StabilitySettings {
     fn default() -> Self {
-        StabilitySettings { copy_tol: 1e-3 }
+        StabilitySettings {
+            copy_tol: 1e-3,
+            edge_tol: 0.05,
+        }
     }
 }
 
@@ -136,6 +142,41 @@ fn same_multiplier(a: Complex64, b: Complex64, omega: f64, tol: f64) -> bool {
     re.hypot(im) <= tol
 }
 
+/// Tolerance for recognising exact conjugates (the QR returns them to rounding).
+fn conj_tol(z: Complex64) -> f64 {
+    1e-9 * (1.0 + z.norm())
+}
+
+/// Upper members of the conjugate pairs near the band edge |Im s| = Ω/2 that stand for real
+/// negative multipliers. Such multipliers come in pairs (the monodromy determinant is positive),
+/// and truncation moves their exponents off the edge, so two edge pairs with different real
+/// parts are two real multipliers, each counted once. An edge pair whose mirror partner has the
+/// same real part is a genuine complex pair with its copy, and a lone edge pair is a genuine
+/// complex pair whose copy the truncation lacks: both count twice.
+fn real_multiplier_pairs(eig: &[Complex64], omega: f64, st: &StabilitySettings) -> Vec<Complex64> {
+    let t = 2.0 * PI / omega;
+    let edge: Vec<Complex64> = eig
+        .iter()
+        .copied()
+        .filter(|z| {
+            z.im > 0.0
+                && (z.im - 0.5 * omega).abs() <= st.edge_tol * omega
+                && eig.iter().any(|&w| (w - z.conj()).norm() <= conj_tol(*z))
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (i, &p) in edge.iter().enumerate() {
+        let partner = edge
+            .iter()
+            .enumerate()
+            .any(|(j, &q)| j != i && ((p.re - q.re) * t).abs() > st.copy_tol);
+        if partner {
+            out.push(p);
+        }
+    }
+    out
+}
+
 /// Floquet exponents by Hill's method at Ω, for the structure `s` and the mesh-force Jacobian
 /// `dp = ∂P/∂λ` of the harmonic-balance form.
 pub fn hill(
@@ -193,28 +234,38 @@ pub fn hill(
             .then(y.re.total_cmp(&x.re))
     });
     let want = 2 * dofs;
+    let real_type = real_multiplier_pairs(&eig, omega, settings);
     let mut selected: Vec<Complex64> = Vec::with_capacity(want);
     let mut skipped = 0;
-    for z in eig {
+    for &z in &eig {
         if selected.len() == want {
             break;
         }
-        if selected
-            .iter()
-            .any(|&q| same_multiplier(z, q, omega, settings.copy_tol))
+        // The lower member of a band-edge pair that stands for one real negative multiplier.
+        let edge_twin = z.im < 0.0
+            && real_type
+                .iter()
+                .any(|&q| (q - z.conj()).norm() <= conj_tol(z));
+        if edge_twin
+            || selected
+                .iter()
+                .any(|&q| same_multiplier(z, q, omega, settings.copy_tol))
         {
             skipped += 1;
             continue;
         }
         selected.push(z);
     }
+    // Consistency: 2n exponents, closed under conjugation modulo iΩ (a real-multiplier band-edge
+    // exponent is its own conjugate as a multiplier).
     let consistent = selected.len() == want
         && selected.iter().all(|&z| {
             let zc = z.conj();
-            selected.iter().any(|&q| {
-                (q - zc).norm() <= 1e-6 * (1.0 + zc.norm())
-                    || same_multiplier(q, zc, omega, settings.copy_tol)
-            })
+            real_type.iter().any(|&q| (q - z).norm() <= conj_tol(z))
+                || selected.iter().any(|&q| {
+                    (q - zc).norm() <= conj_tol(z)
+                        || same_multiplier(q, zc, omega, settings.copy_tol)
+                })
         });
     let mut decoupled = Vec::new();
     for &(k, c, mult) in &s.decoupled {

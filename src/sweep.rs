@@ -111,6 +111,12 @@ impl SweepConfig {
             |v| v > 0.0 && v < 0.5,
             "0 < copy_tol < 0.5",
         )?;
+        c(
+            "stability.edge_tol",
+            self.stability.edge_tol,
+            |v| (0.0..0.25).contains(&v),
+            "0 <= edge_tol < 0.25",
+        )?;
         Ok(())
     }
 }
@@ -233,6 +239,8 @@ pub struct FrequencyResponse {
     pub impacts: Vec<ImpactInterval>,
     pub bifurcations: Vec<Bifurcation>,
     pub stats: SweepStats,
+    /// The branch closed on itself (an isola).
+    pub closed: bool,
 }
 
 /// Why a sweep failed.
@@ -303,8 +311,9 @@ fn event_value(sys: &mut Hbm, p: &Point, ev: Event, st: &StabilitySettings) -> f
 pub fn sweep(model: &Model, cfg: &SweepConfig) -> Result<FrequencyResponse, SweepError> {
     model.validate()?;
     cfg.validate()?;
-    let mut sys = Hbm::new(model, &cfg.form);
+    let sys = Hbm::new(model, &cfg.form);
     let mut x = sys.linear_guess(cfg.omega_min);
+    let mut sys = sys;
     continuation::solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).map_err(|e| {
         SweepError::Start {
             omega: cfg.omega_min,
@@ -312,20 +321,32 @@ pub fn sweep(model: &Model, cfg: &SweepConfig) -> Result<FrequencyResponse, Swee
             source: e,
         }
     })?;
+    sweep_from(&mut sys, &x, cfg.omega_min, 1.0, cfg)
+}
+
+/// Continue and analyse the branch through the solution `x` at Ω = `omega`, in the direction of
+/// increasing Ω if `direction > 0`, until Ω leaves the configured range or the branch closes.
+pub fn sweep_from(
+    sys: &mut Hbm,
+    x: &[f64],
+    omega: f64,
+    direction: f64,
+    cfg: &SweepConfig,
+) -> Result<FrequencyResponse, SweepError> {
     let branch = continuation::trace(
-        &mut sys,
-        &x,
-        cfg.omega_min,
-        1.0,
+        sys,
+        x,
+        omega,
+        direction,
         (cfg.omega_min, cfg.omega_max),
         &cfg.continuation,
         &cfg.solver,
     )
     .map_err(|e| SweepError::Continuation {
-        model: model.describe(),
+        model: sys.model().describe(),
         source: e,
     })?;
-    analyse_branch(&mut sys, &branch, cfg)
+    analyse_branch(sys, &branch, cfg)
 }
 
 /// Analyse a traced branch: per-point quantities, located events, summaries.
@@ -334,11 +355,15 @@ pub fn analyse_branch(
     branch: &Branch,
     cfg: &SweepConfig,
 ) -> Result<FrequencyResponse, SweepError> {
+    use rayon::prelude::*;
     let st = cfg.stability;
-    let mut base = Vec::with_capacity(branch.points.len());
-    for p in &branch.points {
-        base.push(analyse(sys, p, &st)?);
-    }
+    // Every point's analysis is independent once the branch is traced: in parallel, one system
+    // copy (with its FFT buffers) per worker; the result does not depend on the scheduling.
+    let base: Vec<SweepPoint> = branch
+        .points
+        .par_iter()
+        .map_init(|| sys.clone(), |s, p| analyse(s, p, &st))
+        .collect::<Result<_, _>>()?;
     // Locate grazing points and non-fold stability changes between consecutive points.
     let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
     for (k, a) in base.iter().enumerate() {
@@ -509,5 +534,6 @@ fn summarise(points: Vec<SweepPoint>, branch: &Branch) -> FrequencyResponse {
         impacts,
         bifurcations,
         stats,
+        closed: branch.closed,
     }
 }

@@ -23,6 +23,11 @@ pub enum OutputError {
     },
     #[error("cannot serialise {what}: {message}")]
     Serialise { what: String, message: String },
+    #[error("cannot draw {what}: {source}")]
+    Plot {
+        what: String,
+        source: crate::plot::PlotError,
+    },
 }
 
 /// Write `contents` to `path` atomically: a temporary file in the same directory, flushed, then
@@ -209,4 +214,139 @@ pub fn to_json<T: serde::Serialize>(what: &str, v: &T) -> Result<String, OutputE
             what: what.to_string(),
             message: e.to_string(),
         })
+}
+
+/// `map.csv`: one row per grid point, `omega, <param>, n, impacts, label` (README).
+pub fn map_csv(m: &crate::map::DomainMap, param: &str) -> Result<String, OutputError> {
+    use std::collections::HashMap;
+    let check = |v: f64, column: &str| {
+        if v.is_finite() {
+            Ok(fmt_num(v))
+        } else {
+            Err(OutputError::NonFinite {
+                what: "map.csv".into(),
+                column: column.into(),
+                row: 0,
+            })
+        }
+    };
+    // Grid values and state cells are formatted once and reused.
+    let xs: Vec<String> =
+        m.xs.iter()
+            .map(|&v| check(v, "omega"))
+            .collect::<Result<_, _>>()?;
+    let mut cells: HashMap<Option<crate::impact::State>, String> = HashMap::new();
+    let mut text = String::with_capacity(m.xs.len() * m.ys.len() * 32);
+    let _ = writeln!(text, "omega,{param},n,impacts,label");
+    for (j, row) in m.rows.iter().enumerate() {
+        let y = check(m.ys[j], param)?;
+        for (i, st) in row.states.iter().enumerate() {
+            let cell = cells.entry(*st).or_insert_with(|| match st {
+                Some(s) => format!("{},{},{}", s.n, s.impacts_label(), s.label()),
+                None => "-1,?,?".to_string(),
+            });
+            let _ = writeln!(text, "{},{y},{cell}", xs[i]);
+        }
+    }
+    Ok(text)
+}
+
+/// `boundaries.csv`: every state change along every row, located on the branch.
+pub fn boundaries_csv(m: &crate::map::DomainMap, param: &str) -> Result<String, OutputError> {
+    let mut t = Table::new(
+        "boundaries.csv",
+        [param, "omega", "kind", "below", "above"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+    );
+    for row in &m.rows {
+        for b in &row.boundaries {
+            t.push(&[
+                Cell::Num(b.y),
+                Cell::Num(b.omega),
+                Cell::Text(b.kind.to_string()),
+                Cell::Text(b.below.clone()),
+                Cell::Text(b.above.clone()),
+            ])?;
+        }
+    }
+    Ok(t.into_string())
+}
+
+/// The frequency-response picture's data.
+pub fn sweep_plot_data(
+    r: &FrequencyResponse,
+    b: f64,
+    title: String,
+    band: Option<(f64, f64)>,
+) -> crate::plot::SweepPlot {
+    use crate::plot::{FoldPoint, ImpactRegion, SweepPlot, SweepPoint};
+    SweepPlot {
+        title,
+        points: r
+            .points
+            .iter()
+            .map(|p| SweepPoint {
+                omega: p.omega(),
+                lambda_amp: p.lambda_amp(),
+                lambda_max: p.lambda_max,
+                lambda_min: p.lambda_min,
+                stable: p.stable,
+            })
+            .collect(),
+        folds: r
+            .folds
+            .iter()
+            .map(|f| FoldPoint {
+                omega: f.omega,
+                lambda_amp: f.lambda_amp,
+            })
+            .collect(),
+        // Shade where stable solutions impact (unstable ones are not seen in operation).
+        impacts: r
+            .impacts
+            .iter()
+            .filter(|i| i.stable && i.omega_hi > i.omega_lo)
+            .map(|i| ImpactRegion {
+                omega_lo: i.omega_lo,
+                omega_hi: i.omega_hi,
+                label: i.index.label().to_string(),
+            })
+            .collect(),
+        band,
+        backlash: Some(b),
+        ..SweepPlot::default()
+    }
+}
+
+/// The map picture's data.
+pub fn map_plot_data(
+    m: &crate::map::DomainMap,
+    x_label: &str,
+    y_label: &str,
+    title: String,
+) -> crate::plot::MapPlot {
+    let mut cache = std::collections::HashMap::new();
+    let mut labels = Vec::with_capacity(m.xs.len() * m.ys.len());
+    for row in &m.rows {
+        for st in &row.states {
+            labels.push(
+                cache
+                    .entry(*st)
+                    .or_insert_with(|| st.map(|s| s.label()).unwrap_or_else(|| "?".into()))
+                    .clone(),
+            );
+        }
+    }
+    let mut p =
+        crate::plot::MapPlot::new(title, x_label, y_label, m.xs.clone(), m.ys.clone(), labels);
+    if m.ys.len() > 1 {
+        p.boundary = m
+            .rows
+            .iter()
+            .flat_map(|r| r.boundaries.iter().map(|b| (b.omega, b.y)))
+            .collect();
+    }
+    p
 }

@@ -5,7 +5,8 @@
 
 use crate::continuation::Settings;
 use crate::hbm::Form;
-use crate::model::{Harmonic, Model, RangeError};
+use crate::map::{ExtraStarts, MapConfig};
+use crate::model::{Harmonic, Model, Param, RangeError};
 use crate::solver::{Method, SolverSettings};
 use crate::stability::StabilitySettings;
 use crate::sweep::SweepConfig;
@@ -100,6 +101,21 @@ struct RawSolver {
 #[serde(deny_unknown_fields)]
 struct RawStability {
     copy_tol: Option<f64>,
+    edge_tol: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawMap {
+    param: Option<Param>,
+    y_range: Option<[f64; 2]>,
+    x_range: Option<[f64; 2]>,
+    grid: Option<String>,
+    extra_starts: Option<i64>,
+    extra_amplitude_factors: Option<Vec<f64>>,
+    max_domega: Option<f64>,
+    ds_max: Option<f64>,
+    max_angle_deg: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -115,6 +131,8 @@ struct RawProblem {
     solver: RawSolver,
     #[serde(default)]
     stability: RawStability,
+    #[serde(default)]
+    map: RawMap,
 }
 
 /// A fully validated problem.
@@ -124,6 +142,14 @@ pub struct Problem {
     pub name: String,
     pub model: Model,
     pub sweep: SweepConfig,
+    /// The `[map]` plane, when its parameter and range are given.
+    pub map: Option<MapConfig>,
+}
+
+/// Parse a grid `NXxNY` (e.g. `801x501`).
+pub fn parse_grid(s: &str) -> Option<(usize, usize)> {
+    let (a, b) = s.trim().split_once(['x', 'X'])?;
+    Some((a.trim().parse().ok()?, b.trim().parse().ok()?))
 }
 
 fn count(key: &str, v: i64, min: i64) -> Result<usize, RangeError> {
@@ -267,11 +293,10 @@ impl RawProblem {
                 None => ds.max_iter,
             },
         };
+        let dst = StabilitySettings::default();
         let stability = StabilitySettings {
-            copy_tol: self
-                .stability
-                .copy_tol
-                .unwrap_or(StabilitySettings::default().copy_tol),
+            copy_tol: self.stability.copy_tol.unwrap_or(dst.copy_tol),
+            edge_tol: self.stability.edge_tol.unwrap_or(dst.edge_tol),
         };
         let sweep = SweepConfig {
             omega_min: s.omega_min.unwrap_or(dflt.omega_min),
@@ -282,10 +307,68 @@ impl RawProblem {
             stability,
         };
         sweep.validate()?;
+        let mp = self.map;
+        let map = match (mp.param, mp.y_range) {
+            (Some(param), Some(y)) => {
+                let (nx, ny) = match &mp.grid {
+                    Some(g) => parse_grid(g).ok_or_else(|| RangeError {
+                        key: "map.grid".into(),
+                        value: f64::NAN,
+                        allowed: "\"NXxNY\" with positive integers, e.g. \"801x501\"".into(),
+                        reason: format!("cannot read `{g}`"),
+                    })?,
+                    None => (201, 101),
+                };
+                let de = ExtraStarts::default();
+                let cfg = MapConfig {
+                    param,
+                    y_range: (y[0], y[1]),
+                    x_range: mp
+                        .x_range
+                        .map(|x| (x[0], x[1]))
+                        .unwrap_or((sweep.omega_min, sweep.omega_max)),
+                    nx,
+                    ny,
+                    extra: ExtraStarts {
+                        per_row: match mp.extra_starts {
+                            Some(v) => count("map.extra_starts", v, 0)?,
+                            None => de.per_row,
+                        },
+                        amplitude_factors: mp
+                            .extra_amplitude_factors
+                            .unwrap_or(de.amplitude_factors),
+                    },
+                    max_domega: mp.max_domega.unwrap_or(MapConfig::MAX_DOMEGA),
+                    ds_max: mp.ds_max.unwrap_or(MapConfig::DS_MAX),
+                    max_angle_deg: mp.max_angle_deg.unwrap_or(MapConfig::MAX_ANGLE_DEG),
+                    sweep: sweep.clone(),
+                };
+                cfg.validate(&model)?;
+                Some(cfg)
+            }
+            (Some(_), None) => {
+                return Err(RangeError {
+                    key: "map.y_range".into(),
+                    value: f64::NAN,
+                    allowed: "[lo, hi] with lo < hi (or --y-range LO,HI)".into(),
+                    reason: "missing".into(),
+                })
+            }
+            (None, Some(_)) => {
+                return Err(RangeError {
+                    key: "map.param".into(),
+                    value: f64::NAN,
+                    allowed: format!("one of {} (or --y PARAM)", Param::all_names()),
+                    reason: "missing".into(),
+                })
+            }
+            (None, None) => None,
+        };
         Ok(Problem {
             name: name.to_string(),
             model,
             sweep,
+            map,
         })
     }
 }

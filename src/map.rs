@@ -1,0 +1,454 @@
+//! Parameter solution domain structure (MODEL.md §6–7): the state `n/I` of every point of a
+//! plane Ω × p.
+//!
+//! One continuation in Ω per value of p (a *row*) gives every solution on the connected branch at
+//! every Ω of that row. Extra starts at a few Ω per row look for solutions off that branch
+//! (isolas); those found are continued and deduplicated. A grid point's state counts the stable
+//! solutions at its Ω on all branches of its row, with their impact indices. State changes along
+//! a row happen at events located on the branches themselves (folds, grazing, bifurcations), so
+//! the boundaries are exact per row, not only to grid resolution. Rows run in parallel; the
+//! result does not depend on the number of threads.
+
+use crate::continuation::solve_at;
+use crate::hbm::Hbm;
+use crate::impact::{Impact, State};
+use crate::model::{Model, Param, RangeError};
+use crate::sweep::{
+    sweep, sweep_from, Event, FrequencyResponse, SweepConfig, SweepError, SweepPoint,
+};
+use serde::Serialize;
+
+/// Extra initial guesses for solutions off the main branch (isolas).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExtraStarts {
+    /// Number of Ω values per row, evenly spread inside the row's range (0 disables).
+    pub per_row: usize,
+    /// Scale factors applied to the harmonics of the contact solution to form the guesses.
+    pub amplitude_factors: Vec<f64>,
+}
+
+impl Default for ExtraStarts {
+    fn default() -> Self {
+        ExtraStarts {
+            per_row: 3,
+            amplitude_factors: vec![0.5, 2.0, 4.0],
+        }
+    }
+}
+
+/// A plane Ω × p (problem-file section `[map]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapConfig {
+    /// The parameter on the y axis.
+    pub param: Param,
+    /// y range (inclusive).
+    pub y_range: (f64, f64),
+    /// Ω range (inclusive).
+    pub x_range: (f64, f64),
+    /// Grid points in Ω.
+    pub nx: usize,
+    /// Grid points in p.
+    pub ny: usize,
+    pub extra: ExtraStarts,
+    /// Step caps of the row continuations (`map.max_domega`, `map.ds_max`,
+    /// `map.max_angle_deg`). Coarser than a sweep's by default: states between branch points
+    /// are interpolated and every state change is located on the branch anyway.
+    pub max_domega: f64,
+    pub ds_max: f64,
+    pub max_angle_deg: f64,
+    /// Harmonic-balance form, continuation and stability settings of every row.
+    pub sweep: SweepConfig,
+}
+
+impl MapConfig {
+    /// Default row step caps.
+    pub const MAX_DOMEGA: f64 = 0.05;
+    pub const DS_MAX: f64 = 0.2;
+    pub const MAX_ANGLE_DEG: f64 = 10.0;
+
+    /// The sweep settings of one row.
+    pub fn row_sweep(&self) -> SweepConfig {
+        let mut s = self.sweep.clone();
+        s.omega_min = self.x_range.0;
+        s.omega_max = self.x_range.1;
+        s.continuation.max_dparam = self.max_domega;
+        s.continuation.ds_max = self.ds_max;
+        s.continuation.max_angle_deg = self.max_angle_deg;
+        s.continuation.ds = s.continuation.ds.min(self.ds_max);
+        s
+    }
+}
+
+impl MapConfig {
+    /// Range checks; errors name the problem-file key.
+    pub fn validate(&self, model: &Model) -> Result<(), RangeError> {
+        use crate::model::check_range as c;
+        c(
+            "map.x_range",
+            self.x_range.0,
+            |v| v > 0.0,
+            "0 < x_lo < x_hi",
+        )?;
+        c(
+            "map.x_range",
+            self.x_range.1,
+            |v| v > self.x_range.0,
+            "0 < x_lo < x_hi",
+        )?;
+        c("map.y_range", self.y_range.0, |_| true, "lo < hi")?;
+        c(
+            "map.y_range",
+            self.y_range.1,
+            |v| v > self.y_range.0,
+            "lo < hi",
+        )?;
+        c(
+            "map.grid",
+            self.nx as f64,
+            |v| (2.0..=4001.0).contains(&v),
+            "2 <= NX <= 4001",
+        )?;
+        c(
+            "map.grid",
+            self.ny as f64,
+            |v| (1.0..=4001.0).contains(&v),
+            "1 <= NY <= 4001",
+        )?;
+        for f in &self.extra.amplitude_factors {
+            c(
+                "map.extra_amplitude_factors",
+                *f,
+                |v| v > 0.0,
+                "factors > 0",
+            )?;
+        }
+        // Every row's model must be valid: check both ends of the range.
+        for y in [self.y_range.0, self.y_range.1] {
+            let m = model.with(self.param, y);
+            m.validate().map_err(|e| RangeError {
+                key: "map.y_range".into(),
+                value: y,
+                allowed: format!("values of {} for which {}", self.param.name(), e.allowed),
+                reason: format!("{} at this end of the range: {}", e.key, e.reason),
+            })?;
+        }
+        self.row_sweep().validate().map_err(|mut e| {
+            e.key = e.key.replace("continuation.", "map.");
+            e
+        })
+    }
+
+    /// Grid values of Ω.
+    pub fn xs(&self) -> Vec<f64> {
+        linspace(self.x_range, self.nx)
+    }
+
+    /// Grid values of p.
+    pub fn ys(&self) -> Vec<f64> {
+        linspace(self.y_range, self.ny)
+    }
+}
+
+fn linspace((lo, hi): (f64, f64), n: usize) -> Vec<f64> {
+    if n == 1 {
+        return vec![lo];
+    }
+    (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect()
+}
+
+/// A state change along a row, located on a branch.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Boundary {
+    /// Row parameter value.
+    pub y: f64,
+    pub omega: f64,
+    /// The event that changes the state: `fold`, `separation`, `back_contact`,
+    /// `drive_contact_loss`, `period_doubling`, `neimark_sacker`.
+    pub kind: &'static str,
+    /// State just below and just above this Ω.
+    pub below: String,
+    pub above: String,
+}
+
+/// One row of the map.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub y: f64,
+    /// State at every grid Ω (`None` where the row failed).
+    pub states: Vec<Option<State>>,
+    pub boundaries: Vec<Boundary>,
+    /// Branches found from the extra starts (not on the main branch).
+    pub extra_branches: usize,
+    /// Why the row failed, if it did.
+    pub error: Option<String>,
+    /// Branch points computed in this row.
+    pub points: usize,
+}
+
+/// The computed map.
+#[derive(Clone, Debug)]
+pub struct DomainMap {
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    pub rows: Vec<Row>,
+}
+
+impl DomainMap {
+    /// Label of grid point (i, j): `n/I`, or `?` where the row failed.
+    pub fn label(&self, i: usize, j: usize) -> String {
+        match &self.rows[j].states[i] {
+            Some(s) => s.label(),
+            None => "?".to_string(),
+        }
+    }
+
+    /// Counts per label, sorted by label.
+    pub fn counts(&self) -> Vec<(String, usize)> {
+        let mut by_state = std::collections::HashMap::new();
+        for row in &self.rows {
+            for st in &row.states {
+                *by_state.entry(*st).or_insert(0usize) += 1;
+            }
+        }
+        let mut m = std::collections::BTreeMap::new();
+        for (st, n) in by_state {
+            *m.entry(st.map(|s| s.label()).unwrap_or_else(|| "?".into()))
+                .or_insert(0usize) += n;
+        }
+        m.into_iter().collect()
+    }
+}
+
+/// Whether the branch segment (a, b) is a stable piece: event points are marginal and take the
+/// stability of the regular neighbour.
+fn segment_stable(a: &SweepPoint, b: &SweepPoint) -> bool {
+    let ok = |p: &SweepPoint| p.stable || p.event.is_some();
+    ok(a) && ok(b) && (a.stable || b.stable)
+}
+
+/// The solutions of a branch at Ω: (stable, λmin, λmax) of every crossing of the branch with
+/// the line Ω = const, and the segment index it lies on.
+fn crossings(
+    r: &FrequencyResponse,
+    omega: f64,
+) -> impl Iterator<Item = (bool, f64, f64, usize)> + '_ {
+    let pts = &r.points;
+    let last = pts.len().saturating_sub(2);
+    (0..pts.len().saturating_sub(1)).filter_map(move |k| {
+        let (a, b) = (&pts[k], &pts[k + 1]);
+        segment_at(a, b, omega, k == last).map(|t| {
+            let lerp = |u: f64, v: f64| u + t * (v - u);
+            (
+                segment_stable(a, b),
+                lerp(a.lambda_min, b.lambda_min),
+                lerp(a.lambda_max, b.lambda_max),
+                k,
+            )
+        })
+    })
+}
+
+/// Interpolation parameter of Ω on the segment (a, b), if the segment covers it. Half-open, so a
+/// crossing at a shared end point counts once; the last segment is closed at its top.
+#[inline]
+fn segment_at(a: &SweepPoint, b: &SweepPoint, omega: f64, last: bool) -> Option<f64> {
+    let (wa, wb) = (a.omega(), b.omega());
+    let (lo, hi) = if wa <= wb { (wa, wb) } else { (wb, wa) };
+    let inside = (omega >= lo && omega < hi) || (last && omega == hi);
+    (inside && hi > lo).then(|| (omega - wa) / (wb - wa))
+}
+
+/// State at Ω from all branches of a row.
+fn state_at(branches: &[FrequencyResponse], omega: f64, b: f64) -> State {
+    State::from_solutions(
+        branches
+            .iter()
+            .flat_map(|r| crossings(r, omega))
+            .filter(|c| c.0)
+            .map(|c| Impact::classify(c.1, c.2, b)),
+    )
+}
+
+/// States at every (increasing) grid Ω: each segment visits only the grid points it covers.
+fn grid_states(branches: &[FrequencyResponse], xs: &[f64], b: f64) -> Vec<State> {
+    let mut sols: Vec<Vec<Impact>> = vec![Vec::new(); xs.len()];
+    for r in branches {
+        let pts = &r.points;
+        let last = pts.len().saturating_sub(2);
+        for k in 0..pts.len().saturating_sub(1) {
+            let (a, p) = (&pts[k], &pts[k + 1]);
+            if !segment_stable(a, p) {
+                continue;
+            }
+            let (lo, hi) = (a.omega().min(p.omega()), a.omega().max(p.omega()));
+            let start = xs.partition_point(|&w| w < lo);
+            for (i, &w) in xs.iter().enumerate().skip(start) {
+                if w > hi {
+                    break;
+                }
+                if let Some(t) = segment_at(a, p, w, k == last) {
+                    let lmin = a.lambda_min + t * (p.lambda_min - a.lambda_min);
+                    let lmax = a.lambda_max + t * (p.lambda_max - a.lambda_max);
+                    sols[i].push(Impact::classify(lmin, lmax, b));
+                }
+            }
+        }
+    }
+    sols.into_iter().map(State::from_solutions).collect()
+}
+
+/// Compute one row: the main branch, the extra branches, the states and the boundaries.
+fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
+    let m = model.with(cfg.param, y);
+    let sc = cfg.row_sweep();
+    let fail = |e: String| Row {
+        y,
+        states: vec![None; xs.len()],
+        boundaries: Vec::new(),
+        extra_branches: 0,
+        error: Some(e),
+        points: 0,
+    };
+    let main = match sweep(&m, &sc) {
+        Ok(r) => r,
+        Err(e) => return fail(format!("{} = {y}: {e}", cfg.param.name())),
+    };
+    let mut branches = vec![main];
+    let extra = match extra_branches(&m, &sc, cfg, &mut branches) {
+        Ok(n) => n,
+        Err(e) => return fail(format!("{} = {y}: extra branch: {e}", cfg.param.name())),
+    };
+    let states = grid_states(&branches, xs, m.b)
+        .into_iter()
+        .map(Some)
+        .collect();
+    // Boundaries: at every located event, compare the states just below and just above.
+    let mut boundaries = Vec::new();
+    for r in &branches {
+        for p in r.points.iter().filter(|p| p.event.is_some()) {
+            let w = p.omega();
+            let d = 1e-9 * (1.0 + w.abs());
+            let below = state_at(&branches, w - d, m.b);
+            let above = state_at(&branches, w + d, m.b);
+            if below != above {
+                boundaries.push(Boundary {
+                    y,
+                    omega: w,
+                    kind: p.event.map(|e| e.name()).unwrap_or(""),
+                    below: below.label(),
+                    above: above.label(),
+                });
+            }
+        }
+    }
+    boundaries.sort_by(|a, b| a.omega.total_cmp(&b.omega));
+    boundaries.dedup_by(|a, b| (a.omega - b.omega).abs() < 1e-12 && a.kind == b.kind);
+    Row {
+        y,
+        states,
+        boundaries,
+        extra_branches: extra,
+        error: None,
+        points: branches.iter().map(|r| r.points.len()).sum(),
+    }
+}
+
+/// Look for solutions off the known branches at a few Ω, continue each new one both ways, and
+/// add the new branches. Returns how many were added.
+fn extra_branches(
+    m: &Model,
+    sc: &SweepConfig,
+    cfg: &MapConfig,
+    branches: &mut Vec<FrequencyResponse>,
+) -> Result<usize, SweepError> {
+    let k = cfg.extra.per_row;
+    if k == 0 {
+        return Ok(0);
+    }
+    let mut sys = Hbm::new(m, &sc.form);
+    let mut added = 0;
+    for s in 1..=k {
+        let w = sc.omega_min + (sc.omega_max - sc.omega_min) * s as f64 / (k + 1) as f64;
+        for &factor in &cfg.extra.amplitude_factors {
+            let mut x = sys.linear_guess(w);
+            for v in x.iter_mut().skip(1) {
+                *v *= factor;
+            }
+            if solve_at(&mut sys, &mut x, w, &sc.solver).is_err() {
+                continue;
+            }
+            if on_known_branch(branches, w, &x) {
+                continue;
+            }
+            // A new solution: continue it both ways; an isola closes on itself.
+            let up = sweep_from(&mut sys, &x, w, 1.0, sc)?;
+            let closed = up.closed;
+            branches.push(up);
+            if !closed {
+                branches.push(sweep_from(&mut sys, &x, w, -1.0, sc)?);
+            }
+            added += 1;
+        }
+    }
+    Ok(added)
+}
+
+/// Whether the solution x at Ω lies on one of the branches (within interpolation accuracy).
+fn on_known_branch(branches: &[FrequencyResponse], w: f64, x: &[f64]) -> bool {
+    let scale = 1.0 + x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    branches.iter().any(|r| {
+        crossings(r, w).any(|c| {
+            let (a, b) = (&r.points[c.3], &r.points[c.3 + 1]);
+            let t = (w - a.omega()) / (b.omega() - a.omega());
+            let d = a
+                .lambda()
+                .iter()
+                .zip(b.lambda())
+                .zip(x)
+                .map(|((u, v), y)| (u + t * (v - u) - y).abs())
+                .fold(0.0, f64::max);
+            d < 1e-2 * scale
+        })
+    })
+}
+
+/// Compute the map. `progress` is called after every finished row (from worker threads).
+pub fn domain_map(
+    model: &Model,
+    cfg: &MapConfig,
+    progress: &(dyn Fn() + Sync),
+) -> Result<DomainMap, RangeError> {
+    use rayon::prelude::*;
+    model.validate()?;
+    cfg.validate(model)?;
+    let xs = cfg.xs();
+    let ys = cfg.ys();
+    let rows: Vec<Row> = ys
+        .par_iter()
+        .map(|&y| {
+            let r = row(model, cfg, y, &xs);
+            progress();
+            r
+        })
+        .collect();
+    Ok(DomainMap { xs, ys, rows })
+}
+
+/// Event names that can bound a region (for documentation and tests).
+pub fn boundary_kinds() -> Vec<&'static str> {
+    use crate::stability::Crossing;
+    [
+        Event::Fold,
+        Event::Separation,
+        Event::BackContact,
+        Event::DriveContactLoss,
+        Event::Bifurcation(Crossing::PeriodDoubling),
+        Event::Bifurcation(Crossing::NeimarkSacker),
+        Event::Bifurcation(Crossing::Fold),
+    ]
+    .iter()
+    .map(|e| e.name())
+    .collect()
+}

@@ -1,1 +1,0 @@
-//! Time-domain integration of the 7-DOF equations (MODEL.md §2): placeholder, being written.

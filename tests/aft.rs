@@ -1,0 +1,423 @@
+//! The multi-harmonic AFT form (MODEL.md §3.2) against independent truths: the exact
+//! describing functions (α = 0), the first-order form as α → 0, convergence in the number of
+//! time samples and of harmonics, and an independent harmonic-balance code (pyHarm).
+
+mod common;
+use gearopt::continuation::{self, solve_at, Branch, PointKind, Residual};
+use gearopt::hbm::{basis, Form, Hbm};
+use gearopt::model::Model;
+use gearopt::solver::SolverSettings;
+use gearopt::sweep::{sweep, SweepConfig};
+
+/// Trace a branch (no stability) for `model` with `form`.
+fn trace(model: &Model, form: Form) -> Branch {
+    let cfg = SweepConfig::default();
+    let mut sys = Hbm::new(model, &form);
+    let mut x = sys.linear_guess(cfg.omega_min);
+    solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).unwrap();
+    continuation::trace(
+        &mut sys,
+        &x,
+        cfg.omega_min,
+        1.0,
+        (cfg.omega_min, cfg.omega_max),
+        &cfg.continuation,
+        &cfg.solver,
+    )
+    .unwrap()
+}
+
+fn folds(b: &Branch) -> Vec<f64> {
+    b.points
+        .iter()
+        .filter(|p| p.kind == PointKind::Fold)
+        .map(|p| p.param())
+        .collect()
+}
+
+/// First-harmonic AFT solution at Ω started from `lam`.
+fn aft_h1(model: &Model, samples: usize, lam: &[f64], w: f64) -> Vec<f64> {
+    let mut sys = Hbm::new(
+        model,
+        &Form::Aft {
+            harmonics: 1,
+            samples,
+        },
+    );
+    let mut x = lam.to_vec();
+    solve_at(
+        &mut sys,
+        &mut x,
+        w,
+        &SolverSettings {
+            tol: 1e-13,
+            max_iter: 50,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    x
+}
+
+#[test]
+fn aft_h1_equals_describing_functions_when_alpha_is_zero() {
+    // With α = 0 the describing functions are the exact first-harmonic projection of f. The AFT
+    // projection converges to it as N grows: the kinks of f make the sampled quadrature O(N⁻²).
+    // So the first-order solution satisfies the AFT equations to the quadrature error, and the
+    // solutions agree to 1e-8 wherever ∂R/∂λ is not nearly singular (next to folds the same
+    // residual error is amplified by the conditioning).
+    let mut p = common::paper();
+    p.model.alpha = 0.0;
+    let df = sweep(&p.model, &p.sweep).unwrap();
+    let mut residual = [0.0f64; 2];
+    for (k, n) in [1usize << 14, 1 << 16].into_iter().enumerate() {
+        let mut sys = Hbm::new(
+            &p.model,
+            &Form::Aft {
+                harmonics: 1,
+                samples: n,
+            },
+        );
+        for q in df.points.iter() {
+            let mut r = vec![0.0; 3];
+            sys.eval(&q.point.y, &mut r, None);
+            residual[k] = residual[k].max(r.iter().fold(0.0, |m, v| m.max(v.abs())));
+        }
+    }
+    assert!(
+        residual[1] < 1e-9,
+        "AFT residual of the first-order solution {:e}",
+        residual[1]
+    );
+    assert!(
+        residual[0] / residual[1] > 10.0,
+        "not second order in N: {residual:?}"
+    );
+    let mut worst: f64 = 0.0;
+    let mut n = 0;
+    let mut dfsys = Hbm::new(&p.model, &Form::Df);
+    for q in df.points.iter().filter(|q| q.event.is_none()).step_by(3) {
+        let mut j = nalgebra::DMatrix::zeros(3, 4);
+        let mut r = vec![0.0; 3];
+        dfsys.eval(&q.point.y, &mut r, Some(&mut j));
+        let sv = j.columns(0, 3).into_owned().singular_values();
+        if sv.min() < 1e-2 * sv.max() {
+            continue;
+        }
+        let x = aft_h1(&p.model, 1 << 18, q.lambda(), q.omega());
+        worst = worst.max(common::max_diff(&x, q.lambda()));
+        n += 1;
+    }
+    assert!(n > 50, "{n} well-conditioned points");
+    assert!(worst < 1e-8, "largest difference {worst:e}");
+}
+
+#[test]
+fn aft_h1_and_first_order_differ_in_proportion_to_alpha() {
+    // The first-order form drops the products of α with the higher harmonics of f, so at
+    // impacting points the difference vanishes linearly as α → 0.
+    let mut d = Vec::new();
+    for alpha in [0.08, 0.04, 0.02, 0.01] {
+        let mut p = common::paper();
+        p.model.alpha = alpha;
+        let df = sweep(&p.model, &p.sweep).unwrap();
+        let mut worst: f64 = 0.0;
+        for target in [0.70, 1.55] {
+            // The DF branch point nearest to the target on the single-valued impacting stretch.
+            let q = df
+                .points
+                .iter()
+                .min_by(|a, b| {
+                    (a.omega() - target)
+                        .abs()
+                        .total_cmp(&(b.omega() - target).abs())
+                })
+                .unwrap();
+            assert!(
+                q.impact.impacts(),
+                "α = {alpha}: Ω = {} should impact",
+                q.omega()
+            );
+            let x = aft_h1(&p.model, 1 << 16, q.lambda(), q.omega());
+            worst = worst.max(common::max_diff(&x, q.lambda()));
+        }
+        d.push(worst);
+    }
+    for w in d.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!(
+            (1.7..2.3).contains(&ratio),
+            "halving α divided the difference by {ratio} ({d:?})"
+        );
+    }
+}
+
+#[test]
+fn folds_converge_in_the_number_of_samples() {
+    let p = common::paper();
+    for h in [1, 5, 9] {
+        let n0 = Form::default_samples(h);
+        let a = folds(&trace(
+            &p.model,
+            Form::Aft {
+                harmonics: h,
+                samples: n0,
+            },
+        ));
+        let b = folds(&trace(
+            &p.model,
+            Form::Aft {
+                harmonics: h,
+                samples: 4096,
+            },
+        ));
+        assert_eq!(a.len(), b.len(), "H = {h}: {a:?} vs {b:?}");
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                (x - y).abs() < 2e-5,
+                "H = {h}: fold {x} (N = {n0}) vs {y} (N = 4096)"
+            );
+        }
+    }
+}
+
+#[test]
+fn folds_and_peak_converge_in_the_number_of_harmonics() {
+    let p = common::paper();
+    let hs = [1usize, 3, 5, 9, 15];
+    let mut first = Vec::new();
+    let mut shaft = Vec::new();
+    let mut peak = Vec::new();
+    for &h in &hs {
+        let b = trace(
+            &p.model,
+            Form::Aft {
+                harmonics: h,
+                samples: Form::default_samples(h),
+            },
+        );
+        let f = folds(&b);
+        first.push(f[0]);
+        shaft.push(*f.last().unwrap());
+        peak.push(
+            b.points
+                .iter()
+                .map(|q| basis::amplitude(q.x(), 1))
+                .fold(0.0, f64::max),
+        );
+    }
+    for series in [&first, &shaft] {
+        let diffs: Vec<f64> = series.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        for w in diffs.windows(2) {
+            assert!(w[1] < w[0], "not converging: {series:?}");
+        }
+        assert!(diffs[diffs.len() - 1] < 1e-5, "{series:?}");
+    }
+    // The first-order peak (≈ 2.8) is a truncation artefact (MODEL.md §9); from H = 3 on the peak
+    // is ≈ 1.355 to the branch resolution.
+    assert!(peak[0] > 2.0);
+    for &v in &peak[1..] {
+        assert!((v - peak[4]).abs() < 5e-4, "{peak:?}");
+    }
+}
+
+/// A row of pyHarm's reference branch.
+struct Ref {
+    omega: f64,
+    lmax: f64,
+    lmin: f64,
+    stable: bool,
+    pd: bool,
+}
+
+fn reference(h: usize) -> Vec<Ref> {
+    let path = format!(
+        "{}/tests/data/pyharm-alpha0/branch_H{h}.csv",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (o, mx, mn, st, ins) = (
+        col("Omega"),
+        col("lambda_max"),
+        col("lambda_min"),
+        col("stable"),
+        col("instability"),
+    );
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Ref {
+                omega: f[o].parse().unwrap(),
+                lmax: f[mx].parse().unwrap(),
+                lmin: f[mn].parse().unwrap(),
+                stable: f[st] == "1",
+                pd: f[ins].starts_with("PD"),
+            }
+        })
+        .collect()
+}
+
+/// The pyHarm parameters (tests/data/pyharm-alpha0/params.json): α = 0, μ = 0.25, 256 samples.
+fn pyharm_model() -> Model {
+    Model {
+        alpha: 0.0,
+        mu1: 0.25,
+        mu2: 0.25,
+        ..Model::default()
+    }
+}
+
+/// Ω-intervals (in branch order) where a predicate holds on consecutive rows.
+fn stretches(omegas: &[f64], flags: &[bool]) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let mut start: Option<usize> = None;
+    for i in 0..=flags.len() {
+        let on = i < flags.len() && flags[i];
+        match (on, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                let seg = &omegas[s..i];
+                out.push((
+                    seg.iter().copied().fold(f64::INFINITY, f64::min),
+                    seg.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                ));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+#[test]
+fn reproduces_pyharm_folds_extremes_and_period_doubling() {
+    let model = pyharm_model();
+    for h in [1usize, 5] {
+        let rows = reference(h);
+        let ro: Vec<f64> = rows.iter().map(|r| r.omega).collect();
+        // Reference folds: sign changes of ΔΩ along the branch.
+        let mut rfolds = Vec::new();
+        for i in 1..ro.len() - 1 {
+            if (ro[i] - ro[i - 1]) * (ro[i + 1] - ro[i]) < 0.0 {
+                rfolds.push(ro[i]);
+            }
+        }
+        let cfg = SweepConfig {
+            form: Form::Aft {
+                harmonics: h,
+                samples: 256,
+            },
+            ..SweepConfig::default()
+        };
+        let r = sweep(&model, &cfg).unwrap();
+        let ours: Vec<f64> = r.folds.iter().map(|f| f.omega).collect();
+        // pyHarm's 256-sample H = 1 branch has micro fold pairs (≈1e-4 wide, sampling artefacts)
+        // near Ω ≈ 0.5984, and so may ours: compare every fold of each set with the nearest of
+        // the other.
+        for set in [(&rfolds, &ours), (&ours, &rfolds)] {
+            for &f in set.0.iter() {
+                let d = set
+                    .1
+                    .iter()
+                    .map(|g| (g - f).abs())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    d < 1e-3,
+                    "H = {h}: fold {f} has no counterpart within 1e-3 ({rfolds:?} vs {ours:?})"
+                );
+            }
+        }
+        // λ max/min to 1% on single-valued stretches (outside every jump interval, away from
+        // the grazing kinks): solve at the reference Ω from the nearest branch point.
+        let jumps: Vec<(f64, f64)> = r
+            .jumps
+            .iter()
+            .map(|j| (j.omega_lo - 0.01, j.omega_hi + 0.01))
+            .collect();
+        let mut sys = Hbm::new(&model, &cfg.form);
+        let mut worst: f64 = 0.0;
+        let mut compared = 0;
+        for row in rows
+            .iter()
+            .filter(|row| !jumps.iter().any(|(a, b)| row.omega > *a && row.omega < *b))
+        {
+            let q = r
+                .points
+                .iter()
+                .min_by(|a, b| {
+                    (a.omega() - row.omega)
+                        .abs()
+                        .total_cmp(&(b.omega() - row.omega).abs())
+                })
+                .unwrap();
+            let mut x = q.lambda().to_vec();
+            solve_at(&mut sys, &mut x, row.omega, &SolverSettings::default()).unwrap();
+            let (lmin, lmax) = sys.lambda_extremes(&x);
+            worst = worst
+                .max((lmax - row.lmax).abs() / row.lmax.abs())
+                .max((lmin - row.lmin).abs() / row.lmax.abs());
+            compared += 1;
+        }
+        assert!(compared > 200);
+        assert!(
+            worst < 0.01,
+            "H = {h}: largest relative difference of λ extremes {worst}"
+        );
+        // Period-doubling stretches: where pyHarm reports PD instability, gearopt's branch is
+        // unstable with a period-doubling bifurcation at the stable end.
+        let rpd = stretches(&ro, &rows.iter().map(|r| r.pd).collect::<Vec<_>>());
+        let unstable = stretches(
+            &r.points.iter().map(|p| p.omega()).collect::<Vec<_>>(),
+            &r.points.iter().map(|p| !p.stable).collect::<Vec<_>>(),
+        );
+        for (lo, hi) in rpd {
+            if hi - lo < 1e-3 {
+                continue;
+            }
+            assert!(
+                unstable
+                    .iter()
+                    .any(|(a, b)| *a <= lo + 5e-3 && *b >= hi - 5e-3),
+                "H = {h}: PD stretch [{lo}, {hi}] not unstable in gearopt ({unstable:?})"
+            );
+            assert!(
+                r.bifurcations.iter().any(|b| (b.omega - hi).abs() < 5e-3),
+                "H = {h}: no period doubling located near Ω = {hi} ({:?})",
+                r.bifurcations
+            );
+        }
+        // Stability agrees elsewhere: on the single-valued stretches compared above, a reference
+        // row more than 5e-3 in Ω from any stability change of ours has our stability.
+        let changes: Vec<f64> = r
+            .points
+            .windows(2)
+            .filter(|w| w[0].stable != w[1].stable)
+            .map(|w| w[1].omega())
+            .collect();
+        for row in rows
+            .iter()
+            .filter(|row| !jumps.iter().any(|(a, b)| row.omega > *a && row.omega < *b))
+        {
+            if changes.iter().any(|c| (c - row.omega).abs() < 5e-3) {
+                continue;
+            }
+            let q = r
+                .points
+                .iter()
+                .min_by(|a, b| {
+                    (a.omega() - row.omega)
+                        .abs()
+                        .total_cmp(&(b.omega() - row.omega).abs())
+                })
+                .unwrap();
+            assert_eq!(
+                q.stable, row.stable,
+                "H = {h}: stability differs at Ω = {}",
+                row.omega
+            );
+        }
+    }
+}
