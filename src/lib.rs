@@ -20,3 +20,4 @@ pub mod simulate;
 pub mod solver;
 pub mod stability;
 pub mod sweep;
+pub mod validation;

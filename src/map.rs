@@ -14,7 +14,8 @@ use crate::hbm::Hbm;
 use crate::impact::{Impact, State};
 use crate::model::{Model, Param, RangeError};
 use crate::sweep::{
-    sweep, sweep_from, Event, FrequencyResponse, SweepConfig, SweepError, SweepPoint,
+    segment_stable, sweep, sweep_from, Event, FrequencyResponse, SweepConfig, SweepError,
+    SweepPoint,
 };
 use serde::Serialize;
 
@@ -99,8 +100,8 @@ impl MapConfig {
         c(
             "map.y_range",
             self.y_range.1,
-            |v| v > self.y_range.0,
-            "lo < hi",
+            |v| v > self.y_range.0 || (self.ny == 1 && v == self.y_range.0),
+            "lo < hi (lo = hi for a single row)",
         )?;
         c(
             "map.grid",
@@ -219,13 +220,6 @@ impl DomainMap {
         }
         m.into_iter().collect()
     }
-}
-
-/// Whether the branch segment (a, b) is a stable piece: event points are marginal and take the
-/// stability of the regular neighbour.
-fn segment_stable(a: &SweepPoint, b: &SweepPoint) -> bool {
-    let ok = |p: &SweepPoint| p.stable || p.event.is_some();
-    ok(a) && ok(b) && (a.stable || b.stable)
 }
 
 /// The solutions of a branch at Ω: (stable, λmin, λmax) of every crossing of the branch with

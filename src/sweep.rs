@@ -416,10 +416,27 @@ pub fn analyse_branch(
         found.sort_by(|x, y| x.point.s.total_cmp(&y.point.s));
         points.extend(found);
     }
-    Ok(summarise(points, branch))
+    let b = sys.model().b;
+    Ok(summarise(points, branch, b))
 }
 
-fn summarise(points: Vec<SweepPoint>, branch: &Branch) -> FrequencyResponse {
+/// Whether the branch segment (a, b) is a stable piece of the branch: located events are
+/// marginal and take the stability of their regular neighbour.
+pub fn segment_stable(a: &SweepPoint, b: &SweepPoint) -> bool {
+    let ok = |p: &SweepPoint| p.stable || p.event.is_some();
+    ok(a) && ok(b) && (a.stable || b.stable)
+}
+
+/// Impact index of the segment (a, b) at its midpoint (interpolated λ extremes).
+pub fn segment_impact(a: &SweepPoint, c: &SweepPoint, b: f64) -> Impact {
+    Impact::classify(
+        0.5 * (a.lambda_min + c.lambda_min),
+        0.5 * (a.lambda_max + c.lambda_max),
+        b,
+    )
+}
+
+fn summarise(points: Vec<SweepPoint>, branch: &Branch, b: f64) -> FrequencyResponse {
     let n = points.first().map(|p| p.point.y.len() - 1).unwrap_or(0);
     let folds: Vec<(usize, Fold)> = points
         .iter()
@@ -474,31 +491,31 @@ fn summarise(points: Vec<SweepPoint>, branch: &Branch) -> FrequencyResponse {
             omega: points[i].omega(),
             lambda_amp: points[i].lambda_amp(),
         });
-    // Impact intervals: maximal stretches with one (impact, stability) where impact ≠ 0.
+    // Impact intervals: maximal runs of branch segments with one (impact, stability) where
+    // impact ≠ 0. Events split the segments exactly where the index or stability changes, so
+    // each segment has one state: its stability (`segment_stable`) and the impact index at its
+    // midpoint.
     let mut impacts: Vec<ImpactInterval> = Vec::new();
     let mut open: Option<ImpactInterval> = None;
-    for p in &points {
-        let w = p.omega();
-        // An event point at a boundary belongs to both neighbours' stretches.
-        let key = (p.impact, p.stable);
+    for seg in points.windows(2) {
+        let (a, c) = (&seg[0], &seg[1]);
+        let key = (segment_impact(a, c, b), segment_stable(a, c));
+        let (lo, hi) = (a.omega().min(c.omega()), a.omega().max(c.omega()));
         match open.as_mut() {
             Some(iv) if (iv.index, iv.stable) == key => {
-                iv.omega_lo = iv.omega_lo.min(w);
-                iv.omega_hi = iv.omega_hi.max(w);
+                iv.omega_lo = iv.omega_lo.min(lo);
+                iv.omega_hi = iv.omega_hi.max(hi);
             }
             _ => {
-                if let Some(mut iv) = open.take() {
-                    // Close at this boundary point.
-                    iv.omega_lo = iv.omega_lo.min(w);
-                    iv.omega_hi = iv.omega_hi.max(w);
+                if let Some(iv) = open.take() {
                     impacts.push(iv);
                 }
-                if p.impact.impacts() {
+                if key.0.impacts() {
                     open = Some(ImpactInterval {
-                        omega_lo: w,
-                        omega_hi: w,
-                        index: p.impact,
-                        stable: p.stable,
+                        omega_lo: lo,
+                        omega_hi: hi,
+                        index: key.0,
+                        stable: key.1,
                     });
                 }
             }

@@ -660,7 +660,14 @@ fn time_history_poincare_and_ramp() {
 
     let (_, lin) = &linear_models()[0];
     let omegas = [1.3, 0.5, 0.9];
-    let ramp = ramp(lin, &omegas, &static_state(lin), &SteadySettings::default()).expect("ramp");
+    let ramp = ramp(
+        lin,
+        &omegas,
+        &static_state(lin),
+        &SteadySettings::default(),
+        &|| {},
+    )
+    .expect("ramp");
     let up: Vec<f64> = ramp.up.iter().map(|p| p.omega).collect();
     let down: Vec<f64> = ramp.down.iter().map(|p| p.omega).collect();
     assert_eq!(up, vec![0.5, 0.9, 1.3]);
@@ -726,7 +733,7 @@ fn bad_input_is_an_error() {
     let e = sim.poincare(&x, 1).unwrap_err();
     assert!(matches!(e, SimulateError::StepLimit { .. }), "{e}");
     assert!(e.to_string().contains("Ω = 0.8"), "{e}");
-    assert!(ramp(&m, &[], &x, &s).is_err());
+    assert!(ramp(&m, &[], &x, &s, &|| {}).is_err());
     let sim = Simulator::new(&m, 0.8, &Tolerances::default()).expect("sim");
     assert!(sim.states_at(&x, &[2.0, 1.0]).is_err());
     assert!(sim.time_history(&x, 0, 10).is_err());

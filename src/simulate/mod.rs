@@ -1498,6 +1498,7 @@ pub fn ramp(
     omegas: &[f64],
     start: &State,
     settings: &SteadySettings,
+    progress: &dyn Fn(),
 ) -> Result<Ramp, SimulateError> {
     settings.validate()?;
     if omegas.is_empty() {
@@ -1523,6 +1524,7 @@ pub fn ramp(
                     source: Box::new(e),
                 })?;
             x = steady.final_state;
+            progress();
             out.push(RampPoint {
                 omega,
                 direction,

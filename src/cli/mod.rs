@@ -4,6 +4,9 @@ use crate::hbm::{Form, Hbm};
 use crate::io::output::{branch_csv, to_json, write_atomic};
 use crate::io::problem::{load_problem, Problem};
 use crate::sweep::{sweep, FrequencyResponse};
+mod map;
+mod simulate;
+
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde::Serialize;
@@ -38,7 +41,13 @@ pub enum Command {
     /// branches, boundaries located on the branches. Writes DIR/map.csv, DIR/boundaries.csv,
     /// DIR/summary.json, DIR/map.png and DIR/map.svg. Plane settings come from the problem
     /// file's [map] section; these options override them.
-    Map(MapArgs),
+    Map(map::MapArgs),
+    /// Direct time integration of the 7-DOF equations: steady state at one Ω (from rest or from
+    /// a harmonic-balance solution), its time history, Poincaré section and Floquet multipliers;
+    /// or, with --sweep, up- and down-ramps in Ω that expose jumps and hysteresis.
+    ///
+    /// Writes DIR/time.csv, DIR/poincare.csv and DIR/steady.json (or DIR/ramp.csv).
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Options shared by every command that reads a problem file.
@@ -97,81 +106,15 @@ pub struct SweepArgs {
     pub problem: ProblemArgs,
     #[command(flatten)]
     pub solve: SolveArgs,
-}
-
-#[derive(Args, Debug)]
-pub struct MapArgs {
-    #[command(flatten)]
-    pub problem: ProblemArgs,
-    #[command(flatten)]
-    pub solve: SolveArgs,
-    /// Parameter on the y axis (overrides map.param): b, alpha, fe, fpm, fpv, xi_h, mu1, mu2,
-    /// stiffness_phase_deg, error_phase_deg, pressure_angle_deg, pitch_cone_angle_deg,
-    /// support_k, support_xi.
-    #[arg(long = "y", value_name = "PARAM")]
-    pub y: Option<String>,
-    /// Range of the y parameter (overrides map.y_range).
-    #[arg(long = "y-range", value_name = "LO,HI")]
-    pub y_range: Option<String>,
-    /// Range of Ω (overrides map.x_range; default: sweep.omega_min, sweep.omega_max).
-    #[arg(long = "x-range", value_name = "LO,HI")]
-    pub x_range: Option<String>,
-    /// Grid points in Ω and in the parameter (overrides map.grid; default 201x101).
-    #[arg(long, value_name = "NXxNY")]
-    pub grid: Option<String>,
-    /// Extra starts per row for isolated branches, 0 to disable (overrides map.extra_starts).
-    #[arg(long = "extra-starts", value_name = "K")]
-    pub extra_starts: Option<usize>,
-}
-
-/// `LO,HI` → the TOML array `[LO, HI]`, with a clear error.
-fn range_override(key: &str, flag: &str, v: &str) -> Result<String> {
-    let parts: Vec<&str> = v.split(',').map(|s| s.trim()).collect();
-    let nums: Option<Vec<f64>> = parts.iter().map(|p| p.parse::<f64>().ok()).collect();
-    match nums {
-        Some(n) if n.len() == 2 && n.iter().all(|x| x.is_finite()) => Ok(format!(
-            "{key}=[{}, {}]",
-            crate::io::output::fmt_num(n[0]),
-            crate::io::output::fmt_num(n[1])
-        )),
-        _ => anyhow::bail!("{flag} {v}: expected two finite numbers LO,HI (e.g. 0.1,2.0)"),
-    }
-}
-
-impl MapArgs {
-    fn overrides(&self) -> Result<Vec<String>> {
-        let mut v = self.solve.overrides();
-        if let Some(y) = &self.y {
-            if crate::model::Param::parse(y).is_none() {
-                anyhow::bail!(
-                    "--y {y}: unknown parameter; allowed: {}",
-                    crate::model::Param::all_names()
-                );
-            }
-            v.push(format!("map.param={}", y.trim_start_matches("model.")));
-        }
-        if let Some(r) = &self.y_range {
-            v.push(range_override("map.y_range", "--y-range", r)?);
-        }
-        if let Some(r) = &self.x_range {
-            v.push(range_override("map.x_range", "--x-range", r)?);
-        }
-        if let Some(g) = &self.grid {
-            if crate::io::problem::parse_grid(g).is_none() {
-                anyhow::bail!("--grid {g}: expected NXxNY with positive integers, e.g. 801x501");
-            }
-            v.push(format!("map.grid=\"{g}\""));
-        }
-        if let Some(k) = self.extra_starts {
-            v.push(format!("map.extra_starts={k}"));
-        }
-        Ok(v)
-    }
+    /// After the sweep, integrate in time from N harmonic-balance solutions spread over the
+    /// stable parts of the branch and compare (writes DIR/validation.csv).
+    #[arg(long, value_name = "N")]
+    pub validate: Option<usize>,
 }
 
 impl SolveArgs {
     /// The options as `--set` overrides, so they go through the problem file's validation.
-    fn overrides(&self) -> Vec<String> {
+    pub(crate) fn overrides(&self) -> Vec<String> {
         let mut v = Vec::new();
         if let Some(s) = self.solver {
             v.push(format!(
@@ -219,7 +162,8 @@ pub fn out_dir(args: &ProblemArgs, problem: &Problem) -> PathBuf {
 pub fn run(cli: Cli) -> Result<i32> {
     match cli.command {
         Command::Sweep(a) => run_sweep(&a),
-        Command::Map(a) => run_map(&a),
+        Command::Map(a) => map::run_map(&a),
+        Command::Simulate(a) => simulate::run_simulate(&a),
     }
 }
 
@@ -327,7 +271,84 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
             dir.display()
         );
     }
+    if let Some(n) = a.validate {
+        let settings = crate::simulate::SteadySettings::default();
+        let t = Instant::now();
+        let v = crate::validation::validate(&problem.model, &sys, &resp, n, &settings)
+            .context("time-domain validation")?;
+        write_atomic(&dir.join("validation.csv"), validation_csv(&v)?.as_bytes())?;
+        let w = crate::validation::Worst::of(&v);
+        println!(
+            "validation ({} points, {:.0} ms): worst relative difference λmin {:.2e}, λmax {:.2e}, \
+             amplitude {:.2e}; impact index differs at {}, not period-1 at {}, Hill/Floquet \
+             stability differs at {}; wrote {}",
+            v.len(),
+            t.elapsed().as_secs_f64() * 1e3,
+            w.rel_diff_min,
+            w.rel_diff_max,
+            w.rel_diff_amp,
+            w.impact_mismatches,
+            w.not_period_one,
+            w.stability_mismatches,
+            dir.join("validation.csv").display()
+        );
+    }
     Ok(0)
+}
+
+/// `validation.csv` (columns in the README).
+fn validation_csv(v: &[crate::validation::ValidationPoint]) -> Result<String> {
+    use crate::io::output::{Cell, Table};
+    let header = [
+        "omega",
+        "hbm_lambda_min",
+        "hbm_lambda_max",
+        "hbm_lambda_amp",
+        "td_lambda_min",
+        "td_lambda_max",
+        "td_lambda_amp",
+        "period",
+        "rel_diff_min",
+        "rel_diff_max",
+        "rel_diff_amp",
+        "hbm_impact",
+        "td_impact",
+        "hill_stable",
+        "floquet_stable",
+        "spectral_radius",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let mut t = Table::new("validation.csv", header);
+    for p in v {
+        t.push(&[
+            Cell::Num(p.omega),
+            Cell::Num(p.hbm_lambda_min),
+            Cell::Num(p.hbm_lambda_max),
+            Cell::Num(p.hbm_lambda_amp),
+            Cell::Num(p.td_lambda_min),
+            Cell::Num(p.td_lambda_max),
+            Cell::Num(p.td_lambda_amp),
+            Cell::Text(p.period.map(|k| k.to_string()).unwrap_or_default()),
+            Cell::Num(p.rel_diff_min),
+            Cell::Num(p.rel_diff_max),
+            Cell::Num(p.rel_diff_amp),
+            Cell::Text(p.hbm_impact.label().into()),
+            Cell::Text(p.td_impact.label().into()),
+            Cell::Int(p.hill_stable as i64),
+            Cell::Text(
+                p.floquet_stable
+                    .map(|s| (s as u8).to_string())
+                    .unwrap_or_default(),
+            ),
+            match p.spectral_radius {
+                Some(r) => Cell::Num(r),
+                None => Cell::Text(String::new()),
+            },
+        ])?;
+    }
+    Ok(t.into_string())
 }
 
 /// The human-readable summary printed by `gearopt sweep`.
@@ -420,161 +441,4 @@ pub fn describe_sweep(problem: &Problem, r: &FrequencyResponse, elapsed_ms: f64)
         );
     }
     s
-}
-
-#[derive(Serialize)]
-struct MapSummary<'a> {
-    problem: &'a str,
-    param: &'static str,
-    grid: MapGrid,
-    parameters: Parameters<'a>,
-    counts: std::collections::BTreeMap<String, usize>,
-    extra_branches: usize,
-    extra_starts_per_row: usize,
-    failed_rows: Vec<FailedRow>,
-    branch_points: usize,
-    boundaries: usize,
-    elapsed_ms: f64,
-    threads: usize,
-}
-
-#[derive(Serialize)]
-struct MapGrid {
-    nx: usize,
-    ny: usize,
-    x_range: (f64, f64),
-    y_range: (f64, f64),
-}
-
-#[derive(Serialize)]
-struct FailedRow {
-    y: f64,
-    error: String,
-}
-
-fn run_map(a: &MapArgs) -> Result<i32> {
-    let problem = load(&a.problem, a.overrides()?)?;
-    let Some(cfg) = problem.map.clone() else {
-        anyhow::bail!(
-            "{}: no map plane: give --y PARAM and --y-range LO,HI, or a [map] section with \
-             param and y_range",
-            a.problem.problem.display()
-        );
-    };
-    let dir = out_dir(&a.problem, &problem);
-    let bar = if a.problem.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(cfg.ny as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:40}] {pos}/{len} rows, {elapsed} (eta {eta})",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("map {} × Ω", cfg.param.name()));
-    let t = Instant::now();
-    let m = crate::map::domain_map(&problem.model, &cfg, &|| bar.inc(1))
-        .with_context(|| format!("map of {} failed", a.problem.problem.display()))?;
-    let elapsed = t.elapsed().as_secs_f64() * 1e3;
-    bar.finish_and_clear();
-    let pname = cfg.param.name();
-    let failed: Vec<FailedRow> = m
-        .rows
-        .iter()
-        .filter_map(|r| {
-            r.error.as_ref().map(|e| FailedRow {
-                y: r.y,
-                error: e.clone(),
-            })
-        })
-        .collect();
-    let summary = MapSummary {
-        problem: &problem.name,
-        param: pname,
-        grid: MapGrid {
-            nx: cfg.nx,
-            ny: cfg.ny,
-            x_range: cfg.x_range,
-            y_range: cfg.y_range,
-        },
-        parameters: Parameters::of(&problem),
-        counts: m.counts().into_iter().collect(),
-        extra_branches: m.rows.iter().map(|r| r.extra_branches).sum(),
-        extra_starts_per_row: cfg.extra.per_row,
-        failed_rows: failed,
-        branch_points: m.rows.iter().map(|r| r.points).sum(),
-        boundaries: m.rows.iter().map(|r| r.boundaries.len()).sum(),
-        elapsed_ms: elapsed,
-        threads: rayon::current_num_threads(),
-    };
-    let title = format!(
-        "n/I over Ω × {pname} ({}, H = {}); fixed: {}",
-        cfg.sweep.form.name(),
-        cfg.sweep.form.harmonics(),
-        problem.model.describe()
-    );
-    let (png, svg) = crate::plot::map_plot(
-        &crate::io::output::map_plot_data(
-            &m,
-            "Ω (mesh frequency / natural frequency)",
-            pname,
-            title,
-        ),
-        1200,
-        900,
-    )
-    .map_err(|e| crate::io::output::OutputError::Plot {
-        what: "map.png".into(),
-        source: e,
-    })?;
-    let files = [
-        (
-            "map.csv",
-            crate::io::output::map_csv(&m, pname)?.into_bytes(),
-        ),
-        (
-            "boundaries.csv",
-            crate::io::output::boundaries_csv(&m, pname)?.into_bytes(),
-        ),
-        (
-            "summary.json",
-            to_json("summary.json", &summary)?.into_bytes(),
-        ),
-        ("map.png", png),
-        ("map.svg", svg.into_bytes()),
-    ];
-    for (name, bytes) in &files {
-        write_atomic(&dir.join(name), bytes)?;
-    }
-    if !a.problem.quiet {
-        println!(
-            "gearopt map: {} × Ω on a {}x{} grid ({}, H = {}) in {:.0} ms, {} branch points, {} extra branches",
-            pname,
-            cfg.nx,
-            cfg.ny,
-            cfg.sweep.form.name(),
-            cfg.sweep.form.harmonics(),
-            elapsed,
-            summary.branch_points,
-            summary.extra_branches
-        );
-        for (label, n) in &summary.counts {
-            println!("  {label:>8}: {n} points");
-        }
-        println!(
-            "wrote {}/{{map.csv, boundaries.csv, summary.json, map.png, map.svg}}",
-            dir.display()
-        );
-    }
-    if !summary.failed_rows.is_empty() {
-        eprintln!(
-            "warning: {} rows failed (label `?`); see summary.json failed_rows; first: {}",
-            summary.failed_rows.len(),
-            summary.failed_rows[0].error
-        );
-    }
-    Ok(0)
 }

@@ -1,0 +1,153 @@
+//! Validation of harmonic-balance results by direct time integration (MODEL.md §5, §9): the
+//! steady state reached from each harmonic-balance solution, compared in λ extremes, amplitude,
+//! impact index and stability (Hill vs Floquet).
+
+use crate::hbm::Hbm;
+use crate::impact::Impact;
+use crate::model::Model;
+use crate::simulate::{state_from_hbm, steady_state, SimulateError, SteadySettings};
+use crate::sweep::{FrequencyResponse, SweepPoint};
+use serde::Serialize;
+
+/// One validated branch point.
+#[derive(Clone, Debug, Serialize)]
+pub struct ValidationPoint {
+    pub omega: f64,
+    pub hbm_lambda_min: f64,
+    pub hbm_lambda_max: f64,
+    pub hbm_lambda_amp: f64,
+    pub td_lambda_min: f64,
+    pub td_lambda_max: f64,
+    pub td_lambda_amp: f64,
+    /// Period k of the time-domain steady state (`None`: no k ≤ 8, non-periodic).
+    pub period: Option<usize>,
+    /// `|Δλmin|`, `|Δλmax|` relative to the time-domain scale `max(|λmin|, |λmax|)`, and
+    /// `|Δλamp|` relative to the time-domain amplitude.
+    pub rel_diff_min: f64,
+    pub rel_diff_max: f64,
+    pub rel_diff_amp: f64,
+    pub hbm_impact: Impact,
+    pub td_impact: Impact,
+    pub hill_stable: bool,
+    /// Floquet verdict of the time-domain orbit (periodic steady states only).
+    pub floquet_stable: Option<bool>,
+    /// Largest |Floquet multiplier| of the time-domain orbit.
+    pub spectral_radius: Option<f64>,
+}
+
+/// The largest relative differences over a validation.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Worst {
+    pub rel_diff_min: f64,
+    pub rel_diff_max: f64,
+    pub rel_diff_amp: f64,
+    /// Points whose impact index differs.
+    pub impact_mismatches: usize,
+    /// Points whose time-domain steady state is not period-1.
+    pub not_period_one: usize,
+    /// Points where Hill and Floquet disagree on stability.
+    pub stability_mismatches: usize,
+}
+
+impl Worst {
+    pub fn of(points: &[ValidationPoint]) -> Worst {
+        let mut w = Worst::default();
+        for p in points {
+            w.rel_diff_min = w.rel_diff_min.max(p.rel_diff_min);
+            w.rel_diff_max = w.rel_diff_max.max(p.rel_diff_max);
+            w.rel_diff_amp = w.rel_diff_amp.max(p.rel_diff_amp);
+            w.impact_mismatches += (p.hbm_impact != p.td_impact) as usize;
+            w.not_period_one += (p.period != Some(1)) as usize;
+            w.stability_mismatches +=
+                matches!(p.floquet_stable, Some(f) if f != p.hill_stable) as usize;
+        }
+        w
+    }
+}
+
+/// `n` distinct points spread evenly by arc length over the stable regular points of the branch
+/// (arc length counted along stable stretches only); all of them if there are fewer than `n`.
+pub fn stable_points(resp: &FrequencyResponse, n: usize) -> Vec<&SweepPoint> {
+    let pts = &resp.points;
+    let mut cum = Vec::new(); // (stable arc length, index)
+    let mut s = 0.0;
+    for k in 0..pts.len() {
+        if k > 0 && pts[k].stable && pts[k - 1].stable {
+            s += pts[k].point.s - pts[k - 1].point.s;
+        }
+        if pts[k].stable && pts[k].event.is_none() {
+            cum.push((s, k));
+        }
+    }
+    if cum.is_empty() || n == 0 {
+        return Vec::new();
+    }
+    if cum.len() <= n {
+        return cum.iter().map(|&(_, k)| &pts[k]).collect();
+    }
+    let total = cum[cum.len() - 1].0;
+    let mut chosen: Vec<usize> = Vec::with_capacity(n);
+    for j in 0..n {
+        let target = total * j as f64 / (n - 1).max(1) as f64;
+        // First stable point at or past the target not chosen yet (keeps them distinct).
+        let mut pos = cum.partition_point(|&(c, _)| c < target).min(cum.len() - 1);
+        while chosen.contains(&pos) && pos + 1 < cum.len() {
+            pos += 1;
+        }
+        while chosen.contains(&pos) && pos > 0 {
+            pos -= 1;
+        }
+        chosen.push(pos);
+    }
+    chosen.sort_unstable();
+    chosen.dedup();
+    chosen.iter().map(|&c| &pts[cum[c].1]).collect()
+}
+
+/// Integrate from the harmonic-balance solution `p` to the attractor it belongs to and compare.
+pub fn validate_point(
+    model: &Model,
+    sys: &mut Hbm,
+    p: &SweepPoint,
+    settings: &SteadySettings,
+) -> Result<ValidationPoint, SimulateError> {
+    let w = p.omega();
+    let start = state_from_hbm(&sys.coordinates(p.lambda(), w), w)?;
+    let mut s = *settings;
+    s.floquet = true;
+    let td = steady_state(model, w, &start, &s)?;
+    let scale = td.lambda_max.abs().max(td.lambda_min.abs()).max(1e-300);
+    Ok(ValidationPoint {
+        omega: w,
+        hbm_lambda_min: p.lambda_min,
+        hbm_lambda_max: p.lambda_max,
+        hbm_lambda_amp: p.lambda_amp(),
+        td_lambda_min: td.lambda_min,
+        td_lambda_max: td.lambda_max,
+        td_lambda_amp: td.lambda_amp,
+        period: td.period,
+        rel_diff_min: (p.lambda_min - td.lambda_min).abs() / scale,
+        rel_diff_max: (p.lambda_max - td.lambda_max).abs() / scale,
+        rel_diff_amp: (p.lambda_amp() - td.lambda_amp).abs() / td.lambda_amp.max(1e-300),
+        hbm_impact: p.impact,
+        td_impact: td.impact,
+        hill_stable: p.stable,
+        floquet_stable: td.floquet.as_ref().map(|f| f.stable),
+        spectral_radius: td.floquet.as_ref().map(|f| f.spectral_radius),
+    })
+}
+
+/// Validate `n` stable points of a frequency response (in parallel).
+pub fn validate(
+    model: &Model,
+    sys: &Hbm,
+    resp: &FrequencyResponse,
+    n: usize,
+    settings: &SteadySettings,
+) -> Result<Vec<ValidationPoint>, SimulateError> {
+    use rayon::prelude::*;
+    stable_points(resp, n)
+        .par_iter()
+        .map_init(|| sys.clone(), |s, p| validate_point(model, s, p, settings))
+        .collect()
+}

@@ -1,0 +1,193 @@
+//! Parameter-plane maps (MODEL.md §6–7).
+
+mod common;
+use gearopt::impact::{Impact, State};
+use gearopt::map::{domain_map, DomainMap, MapConfig};
+use gearopt::model::{Model, Param};
+use gearopt::sweep::{sweep, FrequencyResponse};
+
+fn config(param: Param, y: (f64, f64), nx: usize, ny: usize) -> MapConfig {
+    let p = common::paper_with(&[
+        &format!("map.param={}", param.name()),
+        &format!("map.y_range=[{}, {}]", y.0, y.1),
+        &format!("map.grid=\"{nx}x{ny}\""),
+    ]);
+    p.map.unwrap()
+}
+
+fn compute(model: &Model, cfg: &MapConfig) -> DomainMap {
+    domain_map(model, cfg, &|| {}).unwrap()
+}
+
+/// States along Ω read from a separately computed sweep (finer continuation steps than the map
+/// rows): at each grid Ω, every branch segment covering it contributes a solution, stable if the
+/// segment is (event points are marginal), with the impact index of the interpolated extremes.
+fn states_from_sweep(r: &FrequencyResponse, xs: &[f64], b: f64) -> Vec<State> {
+    xs.iter()
+        .map(|&w| {
+            let mut sols = Vec::new();
+            for k in 0..r.points.len() - 1 {
+                let (p, q) = (&r.points[k], &r.points[k + 1]);
+                let (lo, hi) = (p.omega().min(q.omega()), p.omega().max(q.omega()));
+                let last = k + 2 == r.points.len();
+                if !((w >= lo && w < hi) || (last && w == hi)) {
+                    continue;
+                }
+                let ok = |x: &gearopt::sweep::SweepPoint| x.stable || x.event.is_some();
+                if !(ok(p) && ok(q) && (p.stable || q.stable)) {
+                    continue;
+                }
+                let t = (w - p.omega()) / (q.omega() - p.omega());
+                let lmin = p.lambda_min + t * (q.lambda_min - p.lambda_min);
+                let lmax = p.lambda_max + t * (q.lambda_max - p.lambda_max);
+                sols.push(Impact::classify(lmin, lmax, b));
+            }
+            State::from_solutions(sols)
+        })
+        .collect()
+}
+
+#[test]
+fn a_row_equals_the_states_of_an_independent_sweep() {
+    let p = common::paper();
+    for b in [0.3, 1.0, 1.7] {
+        let cfg = config(Param::B, (b, b), 801, 1);
+        let m = compute(&p.model, &cfg);
+        let r = sweep(&p.model.with(Param::B, b), &p.sweep).unwrap();
+        let independent = states_from_sweep(&r, &m.xs, b);
+        // Boundaries of the map row: mismatches may only occur within one grid spacing of one.
+        let dx = m.xs[1] - m.xs[0];
+        let events: Vec<f64> = r
+            .points
+            .iter()
+            .filter(|q| q.event.is_some())
+            .map(|q| q.omega())
+            .collect();
+        let mut mismatches = 0;
+        for (i, &w) in m.xs.iter().enumerate() {
+            let a = m.rows[0].states[i].unwrap();
+            if a != independent[i] {
+                mismatches += 1;
+                assert!(
+                    events.iter().any(|e| (e - w).abs() <= dx),
+                    "b = {b}, Ω = {w}: map {} vs sweep {}",
+                    a.label(),
+                    independent[i].label()
+                );
+            }
+        }
+        assert!(mismatches <= 4, "b = {b}: {mismatches} mismatches");
+        // Every boundary of the row is a located event of the independent sweep (the map uses
+        // coarser steps, so compare to the fold/graze tolerance of the two continuations).
+        for bd in &m.rows[0].boundaries {
+            let d = events
+                .iter()
+                .map(|e| (e - bd.omega).abs())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                d < 1e-6,
+                "b = {b}: boundary {bd:?} is {d:e} from the sweep's events"
+            );
+        }
+    }
+}
+
+#[test]
+fn linear_region_is_single_valued_without_impact() {
+    let model = Model {
+        alpha: 0.05,
+        fe: 0.01,
+        ..Model::default()
+    };
+    let cfg = config(Param::Fpm, (2.0, 5.0), 201, 7);
+    let m = compute(&model, &cfg);
+    assert_eq!(m.counts(), vec![("1/0".to_string(), 201 * 7)]);
+    assert!(m.rows.iter().all(|r| r.boundaries.is_empty()));
+}
+
+#[test]
+fn rows_differing_only_in_an_ignored_parameter_are_identical() {
+    // With isotropic supports the pitch-cone angle does not enter the λ response (MODEL.md §2),
+    // and with fe = 0 the phase of the static error does not either.
+    let p = common::paper();
+    let cases = [
+        (
+            p.model.clone(),
+            config(Param::PitchConeAngleDeg, (15.0, 70.0), 401, 5),
+        ),
+        (
+            Model {
+                fe: 0.0,
+                fpv: 0.1,
+                ..p.model.clone()
+            },
+            config(Param::ErrorPhaseDeg, (0.0, 270.0), 401, 4),
+        ),
+    ];
+    for (model, cfg) in cases {
+        let m = compute(&model, &cfg);
+        for row in &m.rows[1..] {
+            assert_eq!(
+                row.states, m.rows[0].states,
+                "{:?} row {}",
+                cfg.param, row.y
+            );
+            assert_eq!(row.boundaries.len(), m.rows[0].boundaries.len());
+            for (a, b) in row.boundaries.iter().zip(&m.rows[0].boundaries) {
+                assert!((a.omega - b.omega).abs() < 1e-8 && a.kind == b.kind);
+            }
+        }
+        assert!(m.rows[0].boundaries.len() >= 2, "a non-trivial row");
+    }
+}
+
+#[test]
+fn parallel_map_equals_serial_map() {
+    let p = common::paper();
+    let cfg = config(Param::B, (0.1, 2.0), 301, 24);
+    let serial = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| compute(&p.model, &cfg));
+    let parallel = rayon::ThreadPoolBuilder::new()
+        .num_threads(4)
+        .build()
+        .unwrap()
+        .install(|| compute(&p.model, &cfg));
+    for (a, b) in serial.rows.iter().zip(&parallel.rows) {
+        assert_eq!(a.states, b.states);
+        assert_eq!(a.boundaries, b.boundaries);
+    }
+}
+
+#[test]
+fn mesh_resonance_jump_appears_in_the_b_plane() {
+    // The row at b = 1 has two stable solutions over the first-order jump [0.5515, 0.6338].
+    let p = common::paper();
+    let cfg = config(Param::B, (1.0, 1.0), 391, 1);
+    let m = compute(&p.model, &cfg);
+    for (i, &w) in m.xs.iter().enumerate() {
+        let s = m.rows[0].states[i].unwrap();
+        if w > 0.556 && w < 0.63 {
+            assert!(s.n >= 2, "Ω = {w}: {}", s.label());
+        }
+        if w < 0.5 {
+            assert_eq!(s.label(), "1/0", "Ω = {w}");
+        }
+    }
+}
+
+#[test]
+fn bad_parameter_ranges_are_rejected() {
+    let p = common::paper();
+    let mut cfg = config(Param::Alpha, (0.0, 0.5), 11, 3);
+    cfg.y_range = (0.0, 1.5);
+    let e = domain_map(&p.model, &cfg, &|| {}).unwrap_err();
+    assert!(
+        e.to_string().contains("map.y_range") && e.to_string().contains("kh"),
+        "{e}"
+    );
+    cfg.y_range = (0.5, 0.1);
+    assert!(domain_map(&p.model, &cfg, &|| {}).is_err());
+}
