@@ -1,1 +1,47 @@
-fn main() {}
+//! Issue 5 target: `gearopt map problems/paper.toml --y b --y-range 0.1,2.0 --grid 801x501`
+//! with the first-order method ≤ 1 s wall on this 2-core machine (memory is measured with
+//! /usr/bin/time on the command, see the README). Also the single-core time.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gearopt::io::problem::load_problem;
+use gearopt::map::domain_map;
+use std::path::Path;
+use std::time::Duration;
+
+fn bench(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
+    let set: Vec<String> = [
+        "map.param=b",
+        "map.y_range=[0.1, 2.0]",
+        "map.grid=\"801x501\"",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let p = load_problem(&path, &set).expect("paper.toml with a map plane");
+    let cfg = p.map.clone().expect("map plane");
+    let m = domain_map(&p.model, &cfg, &|| {}).unwrap();
+    eprintln!(
+        "801x501: {} branch points, {} boundaries, {} extra branches, {} threads",
+        m.rows.iter().map(|r| r.points).sum::<usize>(),
+        m.rows.iter().map(|r| r.boundaries.len()).sum::<usize>(),
+        m.rows.iter().map(|r| r.extra_branches).sum::<usize>(),
+        rayon::current_num_threads()
+    );
+    let mut g = c.benchmark_group("map_b_801x501_df");
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    g.bench_function("all_cores", |b| {
+        b.iter(|| domain_map(&p.model, &cfg, &|| {}).unwrap())
+    });
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    g.bench_function("one_core", |b| {
+        b.iter(|| one.install(|| domain_map(&p.model, &cfg, &|| {}).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -76,6 +76,8 @@ impl MapConfig {
         s.continuation.ds_max = self.ds_max;
         s.continuation.max_angle_deg = self.max_angle_deg;
         s.continuation.ds = s.continuation.ds.min(self.ds_max);
+        // Rows run in parallel; points within a row need not.
+        s.parallel = false;
         s
     }
 }

@@ -515,6 +515,34 @@ impl Model {
         }
     }
 
+    /// Compact description of the main parameters except `skip`, for plot titles.
+    pub fn describe_except(&self, skip: Option<Param>) -> String {
+        let items = [
+            (Param::B, format!("b={}", self.b)),
+            (Param::Alpha, format!("α={}", self.alpha)),
+            (Param::Fe, format!("fe={}", self.fe)),
+            (Param::Fpm, format!("fpm={}", self.fpm)),
+            (Param::Fpv, format!("fpv={}", self.fpv)),
+            (Param::XiH, format!("ξh={}", self.xi_h)),
+            (Param::Mu1, format!("μ1={}", self.mu1)),
+            (Param::Mu2, format!("μ2={}", self.mu2)),
+            (
+                Param::StiffnessPhaseDeg,
+                format!("φ1={}°", self.stiffness_phase_deg),
+            ),
+            (
+                Param::ErrorPhaseDeg,
+                format!("ψ1={}°", self.error_phase_deg),
+            ),
+        ];
+        items
+            .iter()
+            .filter(|(p, _)| Some(*p) != skip)
+            .map(|(_, s)| s.as_str())
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
     /// Short description of the fixed parameters, for titles and reports.
     pub fn describe(&self) -> String {
         format!(

@@ -1309,13 +1309,13 @@ fn draw_map<DB: DrawingBackend>(
         .or_render()?;
 
     let inside = |x: f64, y: f64| (x0..=x1).contains(&x) && (y0..=y1).contains(&y);
-    let r = th.px(2.0).max(1);
+    let r = th.px(1.0).max(1);
     chart
         .draw_series(
             m.boundary
                 .iter()
                 .filter(|&&(x, y)| inside(x, y))
-                .map(|&(x, y)| Circle::new((x, y), r, BLACK.filled())),
+                .map(|&(x, y)| Circle::new((x, y), r, RGBColor(40, 40, 40).filled())),
         )
         .or_render()?;
 

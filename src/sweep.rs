@@ -8,7 +8,7 @@ use crate::hbm::{basis, Form, Hbm};
 use crate::impact::Impact;
 use crate::model::{Model, RangeError};
 use crate::solver::{SolveError, SolverSettings};
-use crate::stability::{hill, Crossing, Stability, StabilityError, StabilitySettings};
+use crate::stability::{Crossing, Stability, StabilityError, StabilitySettings};
 use serde::Serialize;
 
 /// Everything that defines one frequency sweep besides the model.
@@ -20,6 +20,9 @@ pub struct SweepConfig {
     pub continuation: Settings,
     pub solver: SolverSettings,
     pub stability: StabilitySettings,
+    /// Analyse the branch points in parallel (off when the caller already runs sweeps in
+    /// parallel, as the map does with its rows).
+    pub parallel: bool,
 }
 
 impl Default for SweepConfig {
@@ -31,6 +34,7 @@ impl Default for SweepConfig {
             continuation: Settings::default(),
             solver: SolverSettings::default(),
             stability: StabilitySettings::default(),
+            parallel: true,
         }
     }
 }
@@ -268,9 +272,7 @@ fn analyse(sys: &mut Hbm, p: &Point, st: &StabilitySettings) -> Result<SweepPoin
     let omega = p.param();
     let lam = p.x();
     let (lmin, lmax) = sys.lambda_extremes(lam);
-    let structure = sys.structure().clone();
-    let (_, dp) = sys.mesh_force(lam);
-    let stability = hill(&structure, omega, dp, st)?;
+    let stability = sys.stability(lam, omega, st)?;
     let b = sys.model().b;
     Ok(SweepPoint {
         point: p.clone(),
@@ -295,13 +297,10 @@ fn event_value(sys: &mut Hbm, p: &Point, ev: Event, st: &StabilitySettings) -> f
                 _ => lmax - b,
             }
         }
-        Event::Bifurcation(_) => {
-            let structure = sys.structure().clone();
-            let (_, dp) = sys.mesh_force(p.x());
-            hill(&structure, p.param(), dp, st)
-                .map(|s| s.max_re)
-                .unwrap_or(f64::NAN)
-        }
+        Event::Bifurcation(_) => sys
+            .stability(p.x(), p.param(), st)
+            .map(|s| s.max_re)
+            .unwrap_or(f64::NAN),
         Event::Fold => p.tangent[p.tangent.len() - 1],
     }
 }
@@ -359,11 +358,19 @@ pub fn analyse_branch(
     let st = cfg.stability;
     // Every point's analysis is independent once the branch is traced: in parallel, one system
     // copy (with its FFT buffers) per worker; the result does not depend on the scheduling.
-    let base: Vec<SweepPoint> = branch
-        .points
-        .par_iter()
-        .map_init(|| sys.clone(), |s, p| analyse(s, p, &st))
-        .collect::<Result<_, _>>()?;
+    let base: Vec<SweepPoint> = if cfg.parallel {
+        branch
+            .points
+            .par_iter()
+            .map_init(|| sys.clone(), |s, p| analyse(s, p, &st))
+            .collect::<Result<_, _>>()?
+    } else {
+        branch
+            .points
+            .iter()
+            .map(|p| analyse(sys, p, &st))
+            .collect::<Result<_, _>>()?
+    };
     // Locate grazing points and non-fold stability changes between consecutive points.
     let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
     for (k, a) in base.iter().enumerate() {

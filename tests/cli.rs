@@ -167,3 +167,202 @@ fn sweep_writes_documented_outputs() {
         }
     }
 }
+
+fn paper_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml")
+}
+
+fn run(args: &[&str]) -> (bool, String, String) {
+    let out = gearopt().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "panic: {err}");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        err,
+    )
+}
+
+#[test]
+fn map_rejects_bad_parameters_and_ranges() {
+    let p = paper_path();
+    let p = p.to_str().unwrap();
+    let (ok, _, err) = run(&["map", p, "--y", "backlash", "--y-range", "0.1,2"]);
+    assert!(
+        !ok && err.contains("backlash") && err.contains("alpha") && err.contains("fpm"),
+        "{err}"
+    );
+    let (ok, _, err) = run(&["map", p, "--y", "b", "--y-range", "0.1"]);
+    assert!(
+        !ok && err.contains("--y-range") && err.contains("LO,HI"),
+        "{err}"
+    );
+    let (ok, _, err) = run(&["map", p, "--y", "b", "--y-range", "-1,2"]);
+    assert!(
+        !ok && err.contains("map.y_range") && err.contains("b > 0"),
+        "{err}"
+    );
+    let (ok, _, err) = run(&["map", p, "--y", "b", "--y-range", "0.1,2", "--grid", "80"]);
+    assert!(!ok && err.contains("--grid"), "{err}");
+    let (ok, _, err) = run(&["map", p]);
+    assert!(!ok && err.contains("--y PARAM"), "{err}");
+}
+
+#[test]
+fn map_writes_documented_outputs() {
+    let d = temp_dir("map");
+    let p = paper_path();
+    let (ok, stdout, err) = run(&[
+        "map",
+        p.to_str().unwrap(),
+        "--y",
+        "fpm",
+        "--y-range",
+        "0.2,1.2",
+        "--grid",
+        "61x7",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("1/0"));
+    let csv = std::fs::read_to_string(d.join("map.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next().unwrap(), "omega,fpm,n,impacts,label");
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 61 * 7);
+    for r in &rows {
+        let f: Vec<&str> = r.split(',').collect();
+        assert_eq!(f.len(), 5);
+        assert_eq!(f[4], format!("{}/{}", f[2], f[3]));
+    }
+    let b = std::fs::read_to_string(d.join("boundaries.csv")).unwrap();
+    assert_eq!(b.lines().next().unwrap(), "fpm,omega,kind,below,above");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let total: u64 = json["counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(total, 61 * 7);
+    assert_eq!(json["grid"]["nx"], 61);
+    assert!(json["failed_rows"].as_array().unwrap().is_empty());
+    let png = std::fs::read(d.join("map.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let svg = std::fs::read_to_string(d.join("map.svg")).unwrap();
+    assert!(svg.contains("fpm") && svg.contains("1/0"));
+}
+
+#[test]
+fn simulate_checks_its_arguments() {
+    let p = paper_path();
+    let p = p.to_str().unwrap();
+    let (ok, _, err) = run(&["simulate", p]);
+    assert!(!ok && err.contains("--omega"), "{err}");
+    let (ok, _, err) = run(&["simulate", p, "--omega", "-0.5"]);
+    assert!(!ok && err.contains("-0.5"), "{err}");
+    let (ok, _, err) = run(&[
+        "simulate",
+        p,
+        "--omega",
+        "0.8",
+        "--from-branch",
+        "7",
+        "--quiet",
+    ]);
+    assert!(
+        !ok && err.contains("--from-branch 7") && err.contains("solution"),
+        "{err}"
+    );
+}
+
+#[test]
+fn simulate_writes_documented_outputs() {
+    let d = temp_dir("sim");
+    let p = paper_path();
+    let (ok, stdout, err) = run(&[
+        "simulate",
+        p.to_str().unwrap(),
+        "--omega",
+        "0.8",
+        "--periods",
+        "2",
+        "--samples-per-period",
+        "32",
+        "--from-branch",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("period-1") && stdout.contains("Floquet"));
+    let time = std::fs::read_to_string(d.join("time.csv")).unwrap();
+    let header = time.lines().next().unwrap();
+    assert_eq!(header.split(',').count(), 1 + 14 + 1);
+    assert!(
+        header.starts_with("tau,x1,") && header.contains("lambda_dot") && header.ends_with(",p")
+    );
+    assert_eq!(time.lines().count(), 1 + 2 * 32 + 1);
+    assert!(
+        std::fs::read_to_string(d.join("poincare.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            > 10
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("steady.json")).unwrap()).unwrap();
+    for k in [
+        "lambda_min",
+        "lambda_max",
+        "lambda_mean",
+        "lambda_amp1",
+        "separations_per_period",
+    ] {
+        assert!(j[k].is_number(), "{k}");
+    }
+    assert_eq!(j["period"], 1);
+    assert_eq!(j["impact"], 0);
+    assert_eq!(j["stable"], true);
+    assert_eq!(j["floquet_multipliers"].as_array().unwrap().len(), 14);
+    assert!(j["lambda_min"].as_f64().unwrap() < j["lambda_max"].as_f64().unwrap());
+}
+
+#[test]
+fn simulate_ramp_and_sweep_validation() {
+    let d = temp_dir("ramp");
+    let p = paper_path();
+    let (ok, _, err) = run(&[
+        "simulate",
+        p.to_str().unwrap(),
+        "--sweep",
+        "--points",
+        "6",
+        "--quiet",
+        "--set",
+        "sweep.omega_min=0.3",
+        "--set",
+        "sweep.omega_max=0.5",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let ramp = std::fs::read_to_string(d.join("ramp.csv")).unwrap();
+    assert!(ramp.starts_with("direction,omega,period,lambda_min,lambda_max"));
+    assert_eq!(ramp.lines().count(), 1 + 12);
+    let (ok, stdout, err) = run(&[
+        "sweep",
+        p.to_str().unwrap(),
+        "--validate",
+        "4",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("validation (4 points"), "{stdout}");
+    let v = std::fs::read_to_string(d.join("validation.csv")).unwrap();
+    assert!(v.starts_with("omega,hbm_lambda_min,hbm_lambda_max,hbm_lambda_amp,td_lambda_min"));
+    assert_eq!(v.lines().count(), 5);
+    assert!(d.join("sweep.png").exists() && d.join("sweep.svg").exists());
+}

@@ -19,10 +19,10 @@ pub struct MapArgs {
     #[arg(long = "y", value_name = "PARAM")]
     pub y: Option<String>,
     /// Range of the y parameter (overrides map.y_range).
-    #[arg(long = "y-range", value_name = "LO,HI")]
+    #[arg(long = "y-range", value_name = "LO,HI", allow_hyphen_values = true)]
     pub y_range: Option<String>,
     /// Range of Ω (overrides map.x_range; default: sweep.omega_min, sweep.omega_max).
-    #[arg(long = "x-range", value_name = "LO,HI")]
+    #[arg(long = "x-range", value_name = "LO,HI", allow_hyphen_values = true)]
     pub x_range: Option<String>,
     /// Grid points in Ω and in the parameter (overrides map.grid; default 201x101).
     #[arg(long, value_name = "NXxNY")]
@@ -166,10 +166,10 @@ pub fn run_map(a: &MapArgs) -> Result<i32> {
         threads: rayon::current_num_threads(),
     };
     let title = format!(
-        "n/I over Ω × {pname} ({}, H = {}); fixed: {}",
+        "n/I over Ω × {pname} ({}, H = {}): {}",
         cfg.sweep.form.name(),
         cfg.sweep.form.harmonics(),
-        problem.model.describe()
+        problem.model.describe_except(Some(cfg.param))
     );
     let (png, svg) = crate::plot::map_plot(
         &crate::io::output::map_plot_data(

@@ -22,7 +22,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub solve: SolveArgs,
     /// Excitation frequency Ω (mesh frequency / natural frequency); required unless --sweep.
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub omega: Option<f64>,
     /// Periods of the steady state written to time.csv.
     #[arg(long, value_name = "N", default_value_t = 4)]

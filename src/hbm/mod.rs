@@ -311,6 +311,18 @@ impl Hbm {
         (&self.p, &self.dp)
     }
 
+    /// Floquet exponents of the solution λ at Ω by Hill's method on the reduced structure
+    /// (MODEL.md §5).
+    pub fn stability(
+        &mut self,
+        lam: &[f64],
+        omega: f64,
+        settings: &crate::stability::StabilitySettings,
+    ) -> Result<crate::stability::Stability, crate::stability::StabilityError> {
+        self.mesh.eval(lam, &mut self.p, Some(&mut self.dp));
+        crate::stability::hill(&self.structure, omega, &self.dp, settings)
+    }
+
     /// λ min and max over a period.
     pub fn lambda_extremes(&mut self, lam: &[f64]) -> (f64, f64) {
         self.mesh.lambda_extremes(lam)

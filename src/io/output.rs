@@ -341,7 +341,9 @@ pub fn map_plot_data(
     }
     let mut p =
         crate::plot::MapPlot::new(title, x_label, y_label, m.xs.clone(), m.ys.clone(), labels);
-    if m.ys.len() > 1 {
+    // Located boundaries as dots when rows are few enough for dots to read as dots; on dense
+    // grids the region edges show them at pixel resolution.
+    if m.ys.len() > 1 && m.ys.len() <= 100 {
         p.boundary = m
             .rows
             .iter()

@@ -305,6 +305,7 @@ impl RawProblem {
             continuation,
             solver,
             stability,
+            parallel: true,
         };
         sweep.validate()?;
         let mp = self.map;
