@@ -5,7 +5,16 @@ fn main() {
     match gearopt::cli::run(cli) {
         Ok(code) => std::process::exit(code),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // The error and its causes, each once (many messages already quote their cause).
+            let mut text = e.to_string();
+            for cause in e.chain().skip(1) {
+                let c = cause.to_string();
+                if !text.contains(&c) {
+                    text.push_str(": ");
+                    text.push_str(&c);
+                }
+            }
+            eprintln!("error: {text}");
             std::process::exit(1);
         }
     }

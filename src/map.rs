@@ -267,6 +267,35 @@ fn state_at(branches: &[FrequencyResponse], omega: f64, b: f64) -> State {
     )
 }
 
+/// The states over an Ω-interval, from all branches of a row: the interval split at every
+/// located event inside it, with the state of each piece (states change only at events).
+pub fn interval_states(
+    branches: &[FrequencyResponse],
+    lo: f64,
+    hi: f64,
+    b: f64,
+) -> Vec<(f64, f64, State)> {
+    let mut cuts: Vec<f64> = branches
+        .iter()
+        .flat_map(|r| r.points.iter())
+        .filter(|p| p.event.is_some() && p.omega() > lo && p.omega() < hi)
+        .map(|p| p.omega())
+        .collect();
+    cuts.push(lo);
+    cuts.push(hi);
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup_by(|a, c| (*a - *c).abs() <= 1e-12 * (1.0 + a.abs()));
+    let mut out: Vec<(f64, f64, State)> = Vec::new();
+    for w in cuts.windows(2) {
+        let s = state_at(branches, 0.5 * (w[0] + w[1]), b);
+        match out.last_mut() {
+            Some(last) if last.2 == s => last.1 = w[1],
+            _ => out.push((w[0], w[1], s)),
+        }
+    }
+    out
+}
+
 /// States at every (increasing) grid Ω: each segment visits only the grid points it covers.
 fn grid_states(branches: &[FrequencyResponse], xs: &[f64], b: f64) -> Vec<State> {
     let mut sols: Vec<Vec<Impact>> = vec![Vec::new(); xs.len()];

@@ -517,22 +517,32 @@ impl Model {
 
     /// Compact description of the main parameters except `skip`, for plot titles.
     pub fn describe_except(&self, skip: Option<Param>) -> String {
+        // Four significant digits are enough for a title.
+        let g = |v: f64| {
+            let s = format!("{v:.4}");
+            let s = s.trim_end_matches('0').trim_end_matches('.');
+            if s.is_empty() || s == "-" {
+                "0".to_string()
+            } else {
+                s.to_string()
+            }
+        };
         let items = [
-            (Param::B, format!("b={}", self.b)),
-            (Param::Alpha, format!("α={}", self.alpha)),
-            (Param::Fe, format!("fe={}", self.fe)),
-            (Param::Fpm, format!("fpm={}", self.fpm)),
-            (Param::Fpv, format!("fpv={}", self.fpv)),
-            (Param::XiH, format!("ξh={}", self.xi_h)),
-            (Param::Mu1, format!("μ1={}", self.mu1)),
-            (Param::Mu2, format!("μ2={}", self.mu2)),
+            (Param::B, format!("b={}", g(self.b))),
+            (Param::Alpha, format!("α={}", g(self.alpha))),
+            (Param::Fe, format!("fe={}", g(self.fe))),
+            (Param::Fpm, format!("fpm={}", g(self.fpm))),
+            (Param::Fpv, format!("fpv={}", g(self.fpv))),
+            (Param::XiH, format!("ξh={}", g(self.xi_h))),
+            (Param::Mu1, format!("μ1={}", g(self.mu1))),
+            (Param::Mu2, format!("μ2={}", g(self.mu2))),
             (
                 Param::StiffnessPhaseDeg,
-                format!("φ1={}°", self.stiffness_phase_deg),
+                format!("φ1={}°", g(self.stiffness_phase_deg)),
             ),
             (
                 Param::ErrorPhaseDeg,
-                format!("ψ1={}°", self.error_phase_deg),
+                format!("ψ1={}°", g(self.error_phase_deg)),
             ),
         ];
         items

@@ -366,3 +366,145 @@ fn simulate_ramp_and_sweep_validation() {
     assert_eq!(v.lines().count(), 5);
     assert!(d.join("sweep.png").exists() && d.join("sweep.svg").exists());
 }
+
+#[test]
+fn optimise_writes_a_verified_report() {
+    let d = temp_dir("opt");
+    let p = paper_path();
+    let out = gearopt()
+        .args([
+            "optimise",
+            p.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+            "--seed",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("recommended: b = ") && stdout.contains("safe backlash"),
+        "{stdout}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+    assert_eq!(j["status"], "recommended");
+    for v in ["b", "fpm"] {
+        assert!(j["recommended"][v].is_number(), "{v}");
+    }
+    assert!(j["metrics"]["band_safe"].as_bool().unwrap());
+    assert!(!j["safe_backlash"].as_array().unwrap().is_empty());
+    assert_eq!(j["verified"]["time"].as_array().unwrap().len(), 7);
+    assert!(j["verified"]["pass"].as_bool().unwrap());
+    assert!(!j["history"].as_array().unwrap().is_empty());
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Recommendation")
+            && md.contains("## Safe backlash")
+            && md.contains("![map](map.png)")
+    );
+    assert!(d.join("map.png").exists() && d.join("sweep.png").exists());
+}
+
+#[test]
+fn optimise_reports_infeasibility_with_its_own_exit_code() {
+    let d = temp_dir("infeasible");
+    let f = d.join("p.toml");
+    std::fs::write(
+        &f,
+        "[operating]\nomega_lo = 0.60\nomega_hi = 0.66\n[design]\nparticles = 4\niterations = 2\n\
+         candidates = 1\n[design.variables]\nb = [0.95, 1.0]\nfpm = [0.45, 0.5]\n",
+    )
+    .unwrap();
+    let out = gearopt()
+        .args([
+            "optimise",
+            f.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("no design meets the constraints") && stdout.contains("band_state"),
+        "{stdout}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+    assert_eq!(j["status"], "infeasible");
+    assert!(j["recommended"].is_null());
+    assert!(j["binding"].as_str().unwrap().contains("band_state"));
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(md.contains("No design meets the constraints"));
+}
+
+#[test]
+fn design_problems_are_validated() {
+    let (ok, err) = sweep_text("nodesign", "[design.variables]\nb = [0.1, 2.0]\n", &[]);
+    assert!(!ok && err.contains("operating"), "{err}");
+    let (ok, err) = sweep_text(
+        "badvar",
+        "[operating]\nomega_lo = 0.5\nomega_hi = 0.6\n[design.variables]\nbacklash = [0.1, 2.0]\n",
+        &[],
+    );
+    assert!(
+        !ok && err.contains("backlash") && err.contains("fpm"),
+        "{err}"
+    );
+    let (ok, err) = sweep_text(
+        "badbound",
+        "[operating]\nomega_lo = 0.5\nomega_hi = 0.6\n[design.variables]\nb = [-0.1, 2.0]\n",
+        &[],
+    );
+    assert!(
+        !ok && err.contains("design.variables.b") && err.contains("-0.1"),
+        "{err}"
+    );
+    let d = temp_dir("band");
+    let f = d.join("p.toml");
+    std::fs::write(&f, "[operating]\nomega_lo = 0.5\nomega_hi = 2.5\n").unwrap();
+    let (ok, _, err) = run(&["safe-range", f.to_str().unwrap()]);
+    assert!(!ok && err.contains("swept range"), "{err}");
+}
+
+#[test]
+fn safe_range_prints_and_writes_intervals() {
+    let d = temp_dir("safe");
+    let p = paper_path();
+    let (ok, stdout, err) = run(&[
+        "safe-range",
+        p.to_str().unwrap(),
+        "--fpm",
+        "0.6",
+        "--b-range",
+        "0.1,1.5",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        stdout.contains("b ∈ [") && stdout.contains("min contact margin"),
+        "{stdout}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("safe_range.json")).unwrap()).unwrap();
+    assert_eq!(j["fpm"], 0.6);
+    assert_eq!(j["b_range"][1], 1.5);
+    assert!(!j["intervals"].as_array().unwrap().is_empty());
+    let (ok, _, err) = run(&["safe-range", p.to_str().unwrap(), "--b-range", "2,1"]);
+    assert!(!ok && err.contains("map.y_range"), "{err}");
+}

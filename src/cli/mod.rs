@@ -5,6 +5,7 @@ use crate::io::output::{branch_csv, to_json, write_atomic};
 use crate::io::problem::{load_problem, Problem};
 use crate::sweep::{sweep, FrequencyResponse};
 mod map;
+mod optimise;
 mod simulate;
 
 use anyhow::{Context, Result};
@@ -48,6 +49,19 @@ pub enum Command {
     ///
     /// Writes DIR/time.csv, DIR/poincare.csv and DIR/steady.json (or DIR/ramp.csv).
     Simulate(simulate::SimulateArgs),
+    /// Design optimisation: choose the [design.variables] (backlash, load, …) so that the
+    /// [operating] band is single-valued without tooth impact (state 1/0), with the smallest
+    /// weighted peak amplitude, jump and impact widths.
+    ///
+    /// Particle swarm (seeded) on a penalised objective, trust-region SQP with a clarabel
+    /// subproblem, then verification by the multi-harmonic form and time integration; safe
+    /// backlash ranges at the recommended load. Writes DIR/report.json, DIR/report.md and
+    /// pictures. Exit code 3 when no design can be recommended.
+    Optimise(optimise::OptimiseArgs),
+    /// Every backlash interval in which the whole [operating] band is 1/0, boundaries located
+    /// by bisection on the state, with the minimum contact and fold margins of each interval.
+    #[command(name = "safe-range")]
+    SafeRange(optimise::SafeRangeArgs),
 }
 
 /// Options shared by every command that reads a problem file.
@@ -164,6 +178,8 @@ pub fn run(cli: Cli) -> Result<i32> {
         Command::Sweep(a) => run_sweep(&a),
         Command::Map(a) => map::run_map(&a),
         Command::Simulate(a) => simulate::run_simulate(&a),
+        Command::Optimise(a) => optimise::run_optimise(&a),
+        Command::SafeRange(a) => optimise::run_safe_range(&a),
     }
 }
 

@@ -7,6 +7,7 @@ use crate::continuation::Settings;
 use crate::hbm::Form;
 use crate::map::{ExtraStarts, MapConfig};
 use crate::model::{Harmonic, Model, Param, RangeError};
+use crate::optimise::{Band, Constraints, DesignConfig, Variable, Weights};
 use crate::solver::{Method, SolverSettings};
 use crate::stability::StabilitySettings;
 use crate::sweep::SweepConfig;
@@ -120,6 +121,45 @@ struct RawMap {
 
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
+struct RawOperating {
+    omega_lo: Option<f64>,
+    omega_hi: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawWeights {
+    peak_amp: Option<f64>,
+    jump_width: Option<f64>,
+    impact_width: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawDesign {
+    method: Option<RawMethod>,
+    harmonics: Option<i64>,
+    samples: Option<i64>,
+    seed: Option<i64>,
+    particles: Option<i64>,
+    iterations: Option<i64>,
+    sqp_iterations: Option<i64>,
+    radius: Option<f64>,
+    verify_harmonics: Option<i64>,
+    verify_points: Option<i64>,
+    candidates: Option<i64>,
+    safe_grid: Option<i64>,
+    safe_tol: Option<f64>,
+    band_state: Option<String>,
+    peak_amp_max: Option<f64>,
+    contact_margin_min: Option<f64>,
+    fold_margin_min: Option<f64>,
+    weights: Option<RawWeights>,
+    variables: Option<std::collections::BTreeMap<String, [f64; 2]>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 struct RawProblem {
     #[serde(default)]
     model: RawModel,
@@ -133,6 +173,8 @@ struct RawProblem {
     stability: RawStability,
     #[serde(default)]
     map: RawMap,
+    operating: Option<RawOperating>,
+    design: Option<RawDesign>,
 }
 
 /// A fully validated problem.
@@ -144,6 +186,10 @@ pub struct Problem {
     pub sweep: SweepConfig,
     /// The `[map]` plane, when its parameter and range are given.
     pub map: Option<MapConfig>,
+    /// The `[operating]` band.
+    pub operating: Option<Band>,
+    /// The `[design]` problem (needs `[operating]`).
+    pub design: Option<DesignConfig>,
 }
 
 /// Parse a grid `NXxNY` (e.g. `801x501`).
@@ -365,11 +411,146 @@ impl RawProblem {
             }
             (None, None) => None,
         };
+        let operating = match self.operating {
+            None => None,
+            Some(o) => {
+                let missing = |k: &str| RangeError {
+                    key: format!("operating.{k}"),
+                    value: f64::NAN,
+                    allowed: "0 < omega_lo < omega_hi".into(),
+                    reason: "missing".into(),
+                };
+                let band = Band {
+                    omega_lo: o.omega_lo.ok_or_else(|| missing("omega_lo"))?,
+                    omega_hi: o.omega_hi.ok_or_else(|| missing("omega_hi"))?,
+                };
+                crate::model::check_range(
+                    "operating.omega_lo",
+                    band.omega_lo,
+                    |v| v > 0.0,
+                    "omega_lo > 0",
+                )?;
+                crate::model::check_range(
+                    "operating.omega_hi",
+                    band.omega_hi,
+                    |v| v > band.omega_lo,
+                    "omega_hi > omega_lo",
+                )?;
+                Some(band)
+            }
+        };
+        let design = match self.design {
+            None => None,
+            Some(d) => {
+                let Some(band) = operating else {
+                    return Err(RangeError {
+                        key: "operating".into(),
+                        value: f64::NAN,
+                        allowed: "an [operating] section with omega_lo and omega_hi".into(),
+                        reason: "[design] needs the operating band".into(),
+                    });
+                };
+                let dd = DesignConfig::defaults();
+                let mut variables = Vec::new();
+                for (name, [lo, hi]) in d.variables.unwrap_or_default() {
+                    let param = Param::parse(&name).ok_or_else(|| RangeError {
+                        key: format!("design.variables.{name}"),
+                        value: f64::NAN,
+                        allowed: format!("one of {}", Param::all_names()),
+                        reason: format!("unknown parameter `{name}`"),
+                    })?;
+                    variables.push(Variable {
+                        param,
+                        lower: lo,
+                        upper: hi,
+                    });
+                }
+                let form = match d.method.unwrap_or_default() {
+                    RawMethod::Df => Form::Df,
+                    RawMethod::Aft => {
+                        let h = count("design.harmonics", d.harmonics.unwrap_or(5), 1)?;
+                        Form::Aft {
+                            harmonics: h,
+                            samples: match d.samples {
+                                Some(n) => count("design.samples", n, 16)?,
+                                None => Form::default_samples(h),
+                            },
+                        }
+                    }
+                };
+                let w = d.weights.unwrap_or_default();
+                let band_safe = match d.band_state.as_deref() {
+                    None | Some("1/0") => true,
+                    Some("any") => false,
+                    Some(other) => {
+                        return Err(RangeError {
+                            key: "design.band_state".into(),
+                            value: f64::NAN,
+                            allowed: "\"1/0\" (hard constraint) or \"any\"".into(),
+                            reason: format!("`{other}`"),
+                        })
+                    }
+                };
+                let cfg = DesignConfig {
+                    variables,
+                    weights: Weights {
+                        peak_amp: w.peak_amp.unwrap_or(dd.weights.peak_amp),
+                        jump_width: w.jump_width.unwrap_or(dd.weights.jump_width),
+                        impact_width: w.impact_width.unwrap_or(dd.weights.impact_width),
+                    },
+                    constraints: Constraints {
+                        band_safe,
+                        peak_amp_max: d.peak_amp_max,
+                        contact_margin_min: d.contact_margin_min,
+                        fold_margin_min: d.fold_margin_min,
+                    },
+                    form,
+                    seed: match d.seed {
+                        Some(s) => count("design.seed", s, 0)? as u64,
+                        None => dd.seed,
+                    },
+                    particles: match d.particles {
+                        Some(v) => count("design.particles", v, 2)?,
+                        None => dd.particles,
+                    },
+                    iterations: match d.iterations {
+                        Some(v) => count("design.iterations", v, 1)?,
+                        None => dd.iterations,
+                    },
+                    sqp_iterations: match d.sqp_iterations {
+                        Some(v) => count("design.sqp_iterations", v, 0)?,
+                        None => dd.sqp_iterations,
+                    },
+                    radius: d.radius.unwrap_or(dd.radius),
+                    verify_harmonics: match d.verify_harmonics {
+                        Some(v) => count("design.verify_harmonics", v, 7)?,
+                        None => dd.verify_harmonics,
+                    },
+                    verify_points: match d.verify_points {
+                        Some(v) => count("design.verify_points", v, 5)?,
+                        None => dd.verify_points,
+                    },
+                    candidates: match d.candidates {
+                        Some(v) => count("design.candidates", v, 1)?,
+                        None => dd.candidates,
+                    },
+                    safe_grid: match d.safe_grid {
+                        Some(v) => count("design.safe_grid", v, 3)?,
+                        None => dd.safe_grid,
+                    },
+                    safe_tol: d.safe_tol.unwrap_or(dd.safe_tol),
+                };
+                cfg.validate(&model, &band)?;
+                Some(cfg)
+            }
+        };
         Ok(Problem {
             name: name.to_string(),
             model,
             sweep,
             map,
+            operating,
+            design,
         })
     }
 }
