@@ -30,6 +30,13 @@ fn bench(c: &mut Criterion) {
         group.bench_function(format!("H{h}_full"), |b| {
             b.iter(|| sweep(&p.model, &p.sweep).unwrap())
         });
+        if h > 4 {
+            let mut q = p.clone();
+            q.sweep.stability.hill_harmonics = Some(4);
+            group.bench_function(format!("H{h}_full_hill4"), |b| {
+                b.iter(|| sweep(&q.model, &q.sweep).unwrap())
+            });
+        }
         let cfg = p.sweep.clone();
         group.bench_function(format!("H{h}_continuation_only"), |b| {
             b.iter(|| {

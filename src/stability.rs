@@ -46,6 +46,10 @@ pub struct StabilitySettings {
     /// Band-edge window `||Im s| − Ω/2| ≤ edge_tol·Ω` in which conjugate pairs are examined as
     /// possible real negative multipliers (MODEL.md §5; see [`hill`]).
     pub edge_tol: f64,
+    /// Harmonics of the Hill matrix, if fewer than the solution's (`None`: all). The Hill
+    /// matrix of order H_s on the H-harmonic solution: the central exponents converge fast in
+    /// H_s, and the cost falls as H_s³ (see the README for the measured agreement).
+    pub hill_harmonics: Option<usize>,
 }
 
 impl Default for StabilitySettings {
@@ -53,6 +57,7 @@ impl Default for StabilitySettings {
         StabilitySettings {
             copy_tol: 1e-3,
             edge_tol: 0.05,
+            hill_harmonics: None,
         }
     }
 }

@@ -421,3 +421,47 @@ fn reproduces_pyharm_folds_extremes_and_period_doubling() {
         }
     }
 }
+
+#[test]
+fn truncated_hill_matrix_agrees_with_the_full_one() {
+    // Hill's matrix of order 4 on the H = 9 solution gives the same stability as the full one.
+    let mut p = common::paper();
+    p.sweep.form = Form::Aft {
+        harmonics: 9,
+        samples: Form::default_samples(9),
+    };
+    let full = sweep(&p.model, &p.sweep).unwrap();
+    let mut cut = p.sweep.clone();
+    cut.stability.hill_harmonics = Some(4);
+    let fast = sweep(&p.model, &cut).unwrap();
+    let regular = |r: &gearopt::sweep::FrequencyResponse| -> Vec<(f64, bool)> {
+        r.points
+            .iter()
+            .filter(|q| q.event.is_none())
+            .map(|q| (q.omega(), q.stable))
+            .collect()
+    };
+    let (a, b) = (regular(&full), regular(&fast));
+    assert_eq!(
+        a.len(),
+        b.len(),
+        "the continuation does not depend on the stability settings"
+    );
+    let agree = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| x.0 == y.0 && x.1 == y.1)
+        .count();
+    assert!(
+        agree as f64 >= 0.99 * a.len() as f64,
+        "{agree} of {} agree",
+        a.len()
+    );
+    assert_eq!(full.bifurcations.len(), fast.bifurcations.len());
+    for (x, y) in full.bifurcations.iter().zip(&fast.bifurcations) {
+        assert!(
+            (x.omega - y.omega).abs() < 1e-3 && x.kind == y.kind,
+            "{x:?} vs {y:?}"
+        );
+    }
+}

@@ -320,7 +320,14 @@ impl Hbm {
         settings: &crate::stability::StabilitySettings,
     ) -> Result<crate::stability::Stability, crate::stability::StabilityError> {
         self.mesh.eval(lam, &mut self.p, Some(&mut self.dp));
-        crate::stability::hill(&self.structure, omega, &self.dp, settings)
+        match settings.hill_harmonics {
+            Some(hs) if hs < self.h => {
+                let n = basis::len(hs);
+                let dp = self.dp.view((0, 0), (n, n)).into_owned();
+                crate::stability::hill(&self.structure, omega, &dp, settings)
+            }
+            _ => crate::stability::hill(&self.structure, omega, &self.dp, settings),
+        }
     }
 
     /// λ min and max over a period.

@@ -103,6 +103,7 @@ struct RawSolver {
 struct RawStability {
     copy_tol: Option<f64>,
     edge_tol: Option<f64>,
+    hill_harmonics: Option<i64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -343,6 +344,10 @@ impl RawProblem {
         let stability = StabilitySettings {
             copy_tol: self.stability.copy_tol.unwrap_or(dst.copy_tol),
             edge_tol: self.stability.edge_tol.unwrap_or(dst.edge_tol),
+            hill_harmonics: match self.stability.hill_harmonics {
+                Some(v) => Some(count("stability.hill_harmonics", v, 1)?),
+                None => None,
+            },
         };
         let sweep = SweepConfig {
             omega_min: s.omega_min.unwrap_or(dflt.omega_min),
