@@ -129,6 +129,8 @@ pub struct Branch {
     pub kinks: usize,
     /// The branch closed on itself (an isola) instead of leaving the parameter range.
     pub closed: bool,
+    /// Folds whose location failed (a bracket end stands in for each).
+    pub unlocated: usize,
 }
 
 impl Branch {
@@ -385,24 +387,38 @@ pub fn trace<S: Residual>(
         p.kind = PointKind::Regular;
         branch.steps += 1;
         branch.iterations += p.iterations;
-        // Fold between last and p?
+        // Fold between last and p? If its location fails, the bracket end with the smaller
+        // tangent component stands in for it (counted), so fold pairs stay paired.
+        let mut outside = None;
         if last.tangent[n] * p.tangent[n] < 0.0 {
-            if let Some(mut f) = locate(
+            let f = locate(
                 &mut ctx,
                 &last,
                 &p,
                 |_, q| q.tangent[n],
                 settings.locate_tol,
-            ) {
-                if f.param() >= p_lo && f.param() <= p_hi {
-                    f.kind = PointKind::Fold;
-                    branch.points.push(f);
+            );
+            let mut f = f.unwrap_or_else(|| {
+                branch.unlocated += 1;
+                if last.tangent[n].abs() < p.tangent[n].abs() {
+                    last.clone()
+                } else {
+                    p.clone()
                 }
+            });
+            if f.param() >= p_lo && f.param() <= p_hi {
+                f.kind = PointKind::Fold;
+                branch.points.push(f);
+            } else {
+                // The branch left the range and turned back within this step: it ends at the
+                // bound, between `last` and the fold.
+                outside = Some(f);
             }
         }
         // Left the parameter range: locate the bound and stop.
-        let pp = p.param();
+        let pp = outside.as_ref().map(|f| f.param()).unwrap_or(p.param());
         if pp > p_hi || pp < p_lo {
+            let p = outside.take().unwrap_or(p);
             let bound = if pp > p_hi { p_hi } else { p_lo };
             let endp = locate(&mut ctx, &last, &p, |_, q| q.param() - bound, 1e-6 * step);
             let mut endp = endp.unwrap_or(p);

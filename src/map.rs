@@ -14,8 +14,8 @@ use crate::hbm::Hbm;
 use crate::impact::{Impact, State};
 use crate::model::{Model, Param, RangeError};
 use crate::sweep::{
-    segment_stable, sweep, sweep_from, Event, FrequencyResponse, SweepConfig, SweepError,
-    SweepPoint,
+    crossings, lambda_at, segment_at, segment_stable, sweep, sweep_from, Event, FrequencyResponse,
+    SweepConfig,
 };
 use serde::Serialize;
 
@@ -184,6 +184,8 @@ pub struct Row {
     pub boundaries: Vec<Boundary>,
     /// Branches found from the extra starts (not on the main branch).
     pub extra_branches: usize,
+    /// Extra starts whose continuation failed (skipped).
+    pub extra_failures: Vec<String>,
     /// Why the row failed, if it did.
     pub error: Option<String>,
     /// Branch points computed in this row.
@@ -226,34 +228,20 @@ impl DomainMap {
 
 /// The solutions of a branch at Ω: (stable, λmin, λmax) of every crossing of the branch with
 /// the line Ω = const, and the segment index it lies on.
-fn crossings(
+fn solutions_at(
     r: &FrequencyResponse,
     omega: f64,
 ) -> impl Iterator<Item = (bool, f64, f64, usize)> + '_ {
-    let pts = &r.points;
-    let last = pts.len().saturating_sub(2);
-    (0..pts.len().saturating_sub(1)).filter_map(move |k| {
-        let (a, b) = (&pts[k], &pts[k + 1]);
-        segment_at(a, b, omega, k == last).map(|t| {
-            let lerp = |u: f64, v: f64| u + t * (v - u);
-            (
-                segment_stable(a, b),
-                lerp(a.lambda_min, b.lambda_min),
-                lerp(a.lambda_max, b.lambda_max),
-                k,
-            )
-        })
+    crossings(r, omega).map(move |(k, t)| {
+        let (a, b) = (&r.points[k], &r.points[k + 1]);
+        let lerp = |u: f64, v: f64| u + t * (v - u);
+        (
+            segment_stable(a, b),
+            lerp(a.lambda_min, b.lambda_min),
+            lerp(a.lambda_max, b.lambda_max),
+            k,
+        )
     })
-}
-
-/// Interpolation parameter of Ω on the segment (a, b), if the segment covers it. Half-open, so a
-/// crossing at a shared end point counts once; the last segment is closed at its top.
-#[inline]
-fn segment_at(a: &SweepPoint, b: &SweepPoint, omega: f64, last: bool) -> Option<f64> {
-    let (wa, wb) = (a.omega(), b.omega());
-    let (lo, hi) = if wa <= wb { (wa, wb) } else { (wb, wa) };
-    let inside = (omega >= lo && omega < hi) || (last && omega == hi);
-    (inside && hi > lo).then(|| (omega - wa) / (wb - wa))
 }
 
 /// State at Ω from all branches of a row.
@@ -261,7 +249,7 @@ fn state_at(branches: &[FrequencyResponse], omega: f64, b: f64) -> State {
     State::from_solutions(
         branches
             .iter()
-            .flat_map(|r| crossings(r, omega))
+            .flat_map(|r| solutions_at(r, omega))
             .filter(|c| c.0)
             .map(|c| Impact::classify(c.1, c.2, b)),
     )
@@ -333,6 +321,7 @@ fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
         states: vec![None; xs.len()],
         boundaries: Vec::new(),
         extra_branches: 0,
+        extra_failures: Vec::new(),
         error: Some(e),
         points: 0,
     };
@@ -341,10 +330,7 @@ fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
         Err(e) => return fail(format!("{} = {y}: {e}", cfg.param.name())),
     };
     let mut branches = vec![main];
-    let extra = match extra_branches(&m, &sc, cfg, &mut branches) {
-        Ok(n) => n,
-        Err(e) => return fail(format!("{} = {y}: extra branch: {e}", cfg.param.name())),
-    };
+    let (extra, extra_failures) = extra_branches(&m, &sc, cfg, &mut branches);
     let states = grid_states(&branches, xs, m.b)
         .into_iter()
         .map(Some)
@@ -375,22 +361,25 @@ fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
         states,
         boundaries,
         extra_branches: extra,
+        extra_failures,
         error: None,
         points: branches.iter().map(|r| r.points.len()).sum(),
     }
 }
 
 /// Look for solutions off the known branches at a few Ω, continue each new one both ways, and
-/// add the new branches. Returns how many were added.
+/// add the new branches. Returns how many were added and the failures (an extra start whose
+/// continuation fails is skipped; the row keeps its other branches).
 fn extra_branches(
     m: &Model,
     sc: &SweepConfig,
     cfg: &MapConfig,
     branches: &mut Vec<FrequencyResponse>,
-) -> Result<usize, SweepError> {
+) -> (usize, Vec<String>) {
     let k = cfg.extra.per_row;
+    let mut failures = Vec::new();
     if k == 0 {
-        return Ok(0);
+        return (0, failures);
     }
     let mut sys = Hbm::new(m, &sc.form);
     let mut added = 0;
@@ -408,31 +397,36 @@ fn extra_branches(
                 continue;
             }
             // A new solution: continue it both ways; an isola closes on itself.
-            let up = sweep_from(&mut sys, &x, w, 1.0, sc)?;
+            let up = match sweep_from(&mut sys, &x, w, 1.0, sc) {
+                Ok(r) => r,
+                Err(e) => {
+                    failures.push(format!("extra start at Ω = {w}: {e}"));
+                    continue;
+                }
+            };
             let closed = up.closed;
             branches.push(up);
             if !closed {
-                branches.push(sweep_from(&mut sys, &x, w, -1.0, sc)?);
+                match sweep_from(&mut sys, &x, w, -1.0, sc) {
+                    Ok(r) => branches.push(r),
+                    Err(e) => failures.push(format!("extra start at Ω = {w} (downwards): {e}")),
+                }
             }
             added += 1;
         }
     }
-    Ok(added)
+    (added, failures)
 }
 
 /// Whether the solution x at Ω lies on one of the branches (within interpolation accuracy).
 fn on_known_branch(branches: &[FrequencyResponse], w: f64, x: &[f64]) -> bool {
     let scale = 1.0 + x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     branches.iter().any(|r| {
-        crossings(r, w).any(|c| {
-            let (a, b) = (&r.points[c.3], &r.points[c.3 + 1]);
-            let t = (w - a.omega()) / (b.omega() - a.omega());
-            let d = a
-                .lambda()
+        crossings(r, w).any(|(k, t)| {
+            let d = lambda_at(r, k, t)
                 .iter()
-                .zip(b.lambda())
                 .zip(x)
-                .map(|((u, v), y)| (u + t * (v - u) - y).abs())
+                .map(|(u, y)| (u - y).abs())
                 .fold(0.0, f64::max);
             d < 1e-2 * scale
         })

@@ -77,7 +77,7 @@ pub enum Crossing {
 impl Crossing {
     pub fn name(self) -> &'static str {
         match self {
-            Crossing::Fold => "fold",
+            Crossing::Fold => "branch_point",
             Crossing::PeriodDoubling => "period_doubling",
             Crossing::NeimarkSacker => "neimark_sacker",
         }

@@ -231,6 +231,8 @@ pub struct SweepStats {
     pub evaluations: usize,
     /// Points whose Hill exponent selection failed its consistency check.
     pub hill_inconsistent: usize,
+    /// Events (folds, grazing, stability changes) whose location failed.
+    pub unlocated_events: usize,
 }
 
 /// The result of [`sweep`].
@@ -285,17 +287,21 @@ fn analyse(sys: &mut Hbm, p: &Point, st: &StabilitySettings) -> Result<SweepPoin
     })
 }
 
+/// The grazing conditions of MODEL.md §6 as functions that change sign at the event.
+fn graze_value(ev: Event, lambda_min: f64, lambda_max: f64, b: f64) -> f64 {
+    match ev {
+        Event::Separation => lambda_min - b,
+        Event::BackContact => lambda_min + b,
+        _ => lambda_max - b,
+    }
+}
+
 /// Event functions along the branch (grazing conditions of MODEL.md §6 and stability).
 fn event_value(sys: &mut Hbm, p: &Point, ev: Event, st: &StabilitySettings) -> f64 {
-    let b = sys.model().b;
     match ev {
         Event::Separation | Event::BackContact | Event::DriveContactLoss => {
             let (lmin, lmax) = sys.lambda_extremes(p.x());
-            match ev {
-                Event::Separation => lmin - b,
-                Event::BackContact => lmin + b,
-                _ => lmax - b,
-            }
+            graze_value(ev, lmin, lmax, sys.model().b)
         }
         Event::Bifurcation(_) => sys
             .stability(p.x(), p.param(), st)
@@ -371,25 +377,24 @@ pub fn analyse_branch(
             .map(|p| analyse(sys, p, &st))
             .collect::<Result<_, _>>()?
     };
-    // Locate grazing points and non-fold stability changes between consecutive points.
+    // Locate grazing points and non-fold stability changes between consecutive points; an event
+    // whose location fails is counted (the state change then falls between the two points).
     let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
+    let mut unlocated = 0;
     for (k, a) in base.iter().enumerate() {
         points.push(a.clone());
         let Some(b) = base.get(k + 1) else { break };
         let mut found: Vec<SweepPoint> = Vec::new();
         let b_ = sys.model().b;
-        let candidates = [
-            (Event::Separation, a.lambda_min - b_, b.lambda_min - b_),
-            (Event::BackContact, a.lambda_min + b_, b.lambda_min + b_),
-            (
-                Event::DriveContactLoss,
-                a.lambda_max - b_,
-                b.lambda_max - b_,
-            ),
-        ];
-        for (ev, ga, gb) in candidates {
+        for ev in [
+            Event::Separation,
+            Event::BackContact,
+            Event::DriveContactLoss,
+        ] {
+            let ga = graze_value(ev, a.lambda_min, a.lambda_max, b_);
+            let gb = graze_value(ev, b.lambda_min, b.lambda_max, b_);
             if ga * gb < 0.0 {
-                if let Some(p) = continuation::locate_event(
+                match continuation::locate_event(
                     sys,
                     &a.point,
                     &b.point,
@@ -397,16 +402,19 @@ pub fn analyse_branch(
                     &cfg.solver,
                     cfg.continuation.locate_tol,
                 ) {
-                    let mut sp = analyse(sys, &p, &st)?;
-                    sp.event = Some(ev);
-                    found.push(sp);
+                    Some(p) => {
+                        let mut sp = analyse(sys, &p, &st)?;
+                        sp.event = Some(ev);
+                        found.push(sp);
+                    }
+                    None => unlocated += 1,
                 }
             }
         }
         let fold_adjacent = a.point.kind == PointKind::Fold || b.point.kind == PointKind::Fold;
         if !fold_adjacent && a.stability.stable != b.stability.stable {
             let probe = Event::Bifurcation(Crossing::Fold);
-            if let Some(p) = continuation::locate_event(
+            match continuation::locate_event(
                 sys,
                 &a.point,
                 &b.point,
@@ -414,17 +422,22 @@ pub fn analyse_branch(
                 &cfg.solver,
                 cfg.continuation.locate_tol,
             ) {
-                let mut sp = analyse(sys, &p, &st)?;
-                sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
-                sp.stable = false;
-                found.push(sp);
+                Some(p) => {
+                    let mut sp = analyse(sys, &p, &st)?;
+                    sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
+                    sp.stable = false;
+                    found.push(sp);
+                }
+                None => unlocated += 1,
             }
         }
         found.sort_by(|x, y| x.point.s.total_cmp(&y.point.s));
         points.extend(found);
     }
     let b = sys.model().b;
-    Ok(summarise(points, branch, b))
+    let mut r = summarise(points, branch, b);
+    r.stats.unlocated_events = unlocated + branch.unlocated;
+    Ok(r)
 }
 
 /// Whether the branch segment (a, b) is a stable piece of the branch: located events are
@@ -432,6 +445,36 @@ pub fn analyse_branch(
 pub fn segment_stable(a: &SweepPoint, b: &SweepPoint) -> bool {
     let ok = |p: &SweepPoint| p.stable || p.event.is_some();
     ok(a) && ok(b) && (a.stable || b.stable)
+}
+
+/// Interpolation parameter t of Ω on the branch segment (a, b), if the segment covers Ω:
+/// half-open on its upper Ω end so that a crossing at a shared point counts once; `last` closes
+/// the final segment of a branch.
+#[inline]
+pub fn segment_at(a: &SweepPoint, b: &SweepPoint, omega: f64, last: bool) -> Option<f64> {
+    let (wa, wb) = (a.omega(), b.omega());
+    let (lo, hi) = if wa <= wb { (wa, wb) } else { (wb, wa) };
+    let inside = (omega >= lo && omega < hi) || (last && omega == hi);
+    (inside && hi > lo).then(|| (omega - wa) / (wb - wa))
+}
+
+/// Every crossing of the branch with the line Ω = const: (segment index k, parameter t), the
+/// solution lying between `points[k]` and `points[k + 1]`.
+pub fn crossings(r: &FrequencyResponse, omega: f64) -> impl Iterator<Item = (usize, f64)> + '_ {
+    let n = r.points.len();
+    (0..n.saturating_sub(1)).filter_map(move |k| {
+        segment_at(&r.points[k], &r.points[k + 1], omega, k + 2 == n).map(|t| (k, t))
+    })
+}
+
+/// λ harmonics interpolated on segment k at parameter t.
+pub fn lambda_at(r: &FrequencyResponse, k: usize, t: f64) -> Vec<f64> {
+    r.points[k]
+        .lambda()
+        .iter()
+        .zip(r.points[k + 1].lambda())
+        .map(|(u, v)| u + t * (v - u))
+        .collect()
 }
 
 /// Impact index of the segment (a, b) at its midpoint (interpolated λ extremes).
@@ -459,13 +502,20 @@ fn summarise(points: Vec<SweepPoint>, branch: &Branch, b: f64) -> FrequencyRespo
             )
         })
         .collect();
-    // A fold turns the branch back if the tangent's Ω component goes from + to −.
+    // A fold turns the branch back if the tangent's Ω component had the sign it started with
+    // (forward for a sweep, backward for a branch traced towards Ω_min).
+    let start_dir = points
+        .first()
+        .map(|p| p.point.tangent[n].signum())
+        .unwrap_or(1.0);
     let turns_back = |i: usize| -> bool {
         let before = points[..i]
             .iter()
             .rev()
             .find(|p| p.event != Some(Event::Fold));
-        before.map(|p| p.point.tangent[n] > 0.0).unwrap_or(true)
+        before
+            .map(|p| p.point.tangent[n] * start_dir > 0.0)
+            .unwrap_or(true)
     };
     let mut jumps = Vec::new();
     let mut k = 0;
@@ -549,6 +599,7 @@ fn summarise(points: Vec<SweepPoint>, branch: &Branch, b: f64) -> FrequencyRespo
         corrector_iterations: branch.iterations,
         evaluations: branch.evaluations,
         hill_inconsistent: points.iter().filter(|p| !p.stability.consistent).count(),
+        unlocated_events: 0,
     };
     FrequencyResponse {
         points,

@@ -137,17 +137,39 @@ pub fn validate_point(
     })
 }
 
-/// Validate `n` stable points of a frequency response (in parallel).
+/// The validated points, and the points whose time integration failed (Ω, reason).
+#[derive(Clone, Debug, Serialize)]
+pub struct Validation {
+    pub points: Vec<ValidationPoint>,
+    pub failures: Vec<(f64, String)>,
+}
+
+/// Validate `n` stable points of a frequency response (in parallel). A point whose time
+/// integration fails is reported in `failures`; the others are still validated.
 pub fn validate(
     model: &Model,
     sys: &Hbm,
     resp: &FrequencyResponse,
     n: usize,
     settings: &SteadySettings,
-) -> Result<Vec<ValidationPoint>, SimulateError> {
+) -> Validation {
     use rayon::prelude::*;
-    stable_points(resp, n)
+    let results: Vec<(f64, Result<ValidationPoint, SimulateError>)> = stable_points(resp, n)
         .par_iter()
-        .map_init(|| sys.clone(), |s, p| validate_point(model, s, p, settings))
-        .collect()
+        .map_init(
+            || sys.clone(),
+            |s, p| (p.omega(), validate_point(model, s, p, settings)),
+        )
+        .collect();
+    let mut v = Validation {
+        points: Vec::new(),
+        failures: Vec::new(),
+    };
+    for (w, r) in results {
+        match r {
+            Ok(p) => v.points.push(p),
+            Err(e) => v.failures.push((w, e.to_string())),
+        }
+    }
+    v
 }

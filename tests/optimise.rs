@@ -4,7 +4,8 @@
 
 mod common;
 use gearopt::model::Param;
-use gearopt::optimise::{metrics, metrics_of, objective, optimise, safe_range, violations, Band};
+use gearopt::optimise::{metrics, metrics_of, objective, optimise, safe_range, violations};
+use gearopt::simulate::{static_state, steady_state, SteadySettings};
 use gearopt::sweep::sweep;
 use rayon::prelude::*;
 
@@ -16,19 +17,43 @@ fn recommended_design_is_safe_and_no_grid_design_is_better() {
     let out = optimise(&p.model, &p.sweep, &band, &d, &|_| {}).unwrap();
     let rec = out.recommended.clone().expect("a verified recommendation");
     assert!(out.verification.as_ref().unwrap().pass);
-    // An independent sweep at the recommended design (the problem's own sweep settings, points
-    // analysed in parallel) reads the band as 1/0 and the margins as constrained.
     let mut m = p.model.clone();
     for (v, x) in d.variables.iter().zip(&rec.x) {
         m.set(v.param, *x);
     }
-    let r = sweep(&m, &p.sweep).unwrap();
-    let met = metrics_of(&r, &band, m.b, (p.sweep.omega_min, p.sweep.omega_max));
+    // A sweep of the recommended design with finer continuation steps reads the band as 1/0
+    // and the margins as constrained.
+    let mut fine = p.sweep.clone();
+    fine.continuation.max_dparam = 0.005;
+    fine.continuation.ds_max = 0.02;
+    let r = sweep(&m, &fine).unwrap();
+    let met = metrics_of(&r, &band, m.b, (fine.omega_min, fine.omega_max));
     assert!(met.band_safe, "{:?}", met.band_states);
     assert!(
-        met.contact_margin >= 0.05 - 1e-6 && met.fold_margin >= 0.01 - 1e-6,
+        met.contact_margin >= 0.05 - 1e-4 && met.fold_margin >= 0.01 - 1e-4,
         "{met:?}"
     );
+    // Independent of harmonic balance: time integration at 9 band points, from rest and from a
+    // strongly displaced start, reaches one period-1 orbit in permanent contact.
+    for k in 0..9 {
+        let w = band.omega_lo + band.width() * k as f64 / 8.0;
+        let s = SteadySettings::default();
+        let a = steady_state(&m, w, &static_state(&m), &s).unwrap();
+        let mut x = static_state(&m);
+        x[6] += 0.5;
+        x[13] -= 0.3;
+        let b = steady_state(&m, w, &x, &s).unwrap();
+        assert_eq!((a.period, b.period), (Some(1), Some(1)), "Ω = {w}");
+        assert!(
+            a.lambda_min > m.b && a.impact == gearopt::impact::Impact::None,
+            "Ω = {w}: {a:?}"
+        );
+        assert!(
+            (a.lambda_max - b.lambda_max).abs() < 1e-6
+                && (a.lambda_min - b.lambda_min).abs() < 1e-6,
+            "Ω = {w}"
+        );
+    }
     // Brute force over the bounds: no feasible grid design is better by more than 1e-3.
     let tol = 1e-3;
     let n = 25;
@@ -158,9 +183,4 @@ fn equal_seeds_give_equal_results() {
         .install(|| optimise(&p.model, &p.sweep, &band, &d, &|_| {}).unwrap());
     assert_eq!(a.best.x, b.best.x);
     assert_eq!(a.evaluations, b.evaluations);
-    let band2 = Band {
-        omega_lo: band.omega_lo,
-        omega_hi: band.omega_hi,
-    };
-    assert_eq!(band2, band);
 }

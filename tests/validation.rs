@@ -17,7 +17,9 @@ fn aft_h9_extremes_match_time_integration_to_one_percent() {
     };
     let r = sweep(&p.model, &p.sweep).unwrap();
     let sys = Hbm::new(&p.model, &p.sweep.form);
-    let v = validate(&p.model, &sys, &r, 30, &SteadySettings::default()).unwrap();
+    let val = validate(&p.model, &sys, &r, 30, &SteadySettings::default());
+    assert!(val.failures.is_empty(), "{:?}", val.failures);
+    let v = val.points;
     assert_eq!(v.len(), 30);
     let periodic: Vec<_> = v.iter().filter(|q| q.period == Some(1)).collect();
     assert!(
@@ -50,7 +52,9 @@ fn first_order_errors_near_the_mesh_resonance_are_reported() {
     let p = common::paper();
     let r = sweep(&p.model, &p.sweep).unwrap();
     let sys = Hbm::new(&p.model, &Form::Df);
-    let v = validate(&p.model, &sys, &r, 20, &SteadySettings::default()).unwrap();
+    let val = validate(&p.model, &sys, &r, 20, &SteadySettings::default());
+    assert!(val.failures.is_empty(), "{:?}", val.failures);
+    let v = val.points;
     let w = Worst::of(&v);
     // Away from impacts (and with α = 0.2 only slightly off) the first-order solution is close;
     // on the impacting upper branch of the mesh resonance it is not (MODEL.md §9).

@@ -171,29 +171,36 @@ pub fn run_map(a: &MapArgs) -> Result<i32> {
         cfg.sweep.form.harmonics(),
         problem.model.describe_except(Some(cfg.param))
     );
-    let (png, svg) = crate::plot::map_plot(
-        &crate::io::output::map_plot_data(
-            &m,
-            "Ω (mesh frequency / natural frequency)",
-            pname,
-            title,
-        ),
-        1200,
-        900,
-    )
-    .map_err(|e| crate::io::output::OutputError::Plot {
-        what: "map.png".into(),
-        source: e,
-    })?;
+    // The pictures and the CSV tables are independent: build them in parallel.
+    let (pictures, tables) = rayon::join(
+        || {
+            crate::plot::map_plot(
+                &crate::io::output::map_plot_data(
+                    &m,
+                    "Ω (mesh frequency / natural frequency)",
+                    pname,
+                    title,
+                ),
+                1200,
+                900,
+            )
+            .map_err(|e| crate::io::output::OutputError::Plot {
+                what: "map.png".into(),
+                source: e,
+            })
+        },
+        || {
+            Ok::<_, crate::io::output::OutputError>((
+                crate::io::output::map_csv(&m, pname)?,
+                crate::io::output::boundaries_csv(&m, pname)?,
+            ))
+        },
+    );
+    let (png, svg) = pictures?;
+    let (map_csv, boundaries_csv) = tables?;
     let files = [
-        (
-            "map.csv",
-            crate::io::output::map_csv(&m, pname)?.into_bytes(),
-        ),
-        (
-            "boundaries.csv",
-            crate::io::output::boundaries_csv(&m, pname)?.into_bytes(),
-        ),
+        ("map.csv", map_csv.into_bytes()),
+        ("boundaries.csv", boundaries_csv.into_bytes()),
         (
             "summary.json",
             to_json("summary.json", &summary)?.into_bytes(),

@@ -290,10 +290,13 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
     if let Some(n) = a.validate {
         let settings = crate::simulate::SteadySettings::default();
         let t = Instant::now();
-        let v = crate::validation::validate(&problem.model, &sys, &resp, n, &settings)
-            .context("time-domain validation")?;
-        write_atomic(&dir.join("validation.csv"), validation_csv(&v)?.as_bytes())?;
-        let w = crate::validation::Worst::of(&v);
+        let val = crate::validation::validate(&problem.model, &sys, &resp, n, &settings);
+        let v = &val.points;
+        write_atomic(&dir.join("validation.csv"), validation_csv(v)?.as_bytes())?;
+        let w = crate::validation::Worst::of(v);
+        for (omega, why) in &val.failures {
+            eprintln!("warning: validation at Ω = {omega} failed: {why}");
+        }
         println!(
             "validation ({} points, {:.0} ms): worst relative difference λmin {:.2e}, λmax {:.2e}, \
              amplitude {:.2e}; impact index differs at {}, not period-1 at {}, Hill/Floquet \

@@ -105,19 +105,17 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
     if grid < 3 {
         bail!("--grid {grid}: must be >= 3");
     }
-    if !(tol.is_finite() && tol > 0.0) {
-        bail!("--tol {tol}: must be > 0");
+    if !(tol.is_finite() && tol >= 1e-12) {
+        bail!("--tol {tol}: must be >= 1e-12");
+    }
+    // The same harmonic-balance form as the optimiser's safe ranges: the design's search form
+    // when a [design] section exists, the sweep's otherwise.
+    let mut cfg = problem.sweep.clone();
+    if let Some(d) = &problem.design {
+        cfg.form = d.form;
     }
     let t = Instant::now();
-    let iv = safe_range(
-        &problem.model,
-        &problem.sweep,
-        &band,
-        Param::B,
-        range,
-        grid,
-        tol,
-    );
+    let iv = safe_range(&problem.model, &cfg, &band, Param::B, range, grid, tol);
     let elapsed = t.elapsed().as_secs_f64() * 1e3;
     let dir = out_dir(&a.problem, &problem);
     let rep = SafeRangeReport {

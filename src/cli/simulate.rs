@@ -132,7 +132,8 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
             cfg.omega_min = cfg.omega_min.min(w * 0.999);
             cfg.omega_max = cfg.omega_max.max(w * 1.001);
             let resp = sweep(model, &cfg).context("harmonic-balance sweep for --from-branch")?;
-            let sols = solutions_at(&resp, w);
+            let mut sys = Hbm::new(model, &problem.sweep.form);
+            let sols = solutions_at(&resp, &mut sys, w, &cfg.solver);
             if !a.problem.quiet {
                 println!("harmonic-balance solutions at Ω = {w}:");
                 for (i, (lam, stable)) in sols.iter().enumerate() {
@@ -150,7 +151,6 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
                     sols.len()
                 );
             };
-            let mut sys = Hbm::new(model, &problem.sweep.form);
             let x = state_from_hbm(&sys.coordinates(lam, w), w)?;
             (
                 x,
@@ -239,26 +239,23 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
     Ok(0)
 }
 
-/// The harmonic-balance solutions of a branch at Ω (interpolated on the branch and corrected),
-/// in branch order, with their stability.
-fn solutions_at(resp: &crate::sweep::FrequencyResponse, w: f64) -> Vec<(Vec<f64>, bool)> {
-    let mut out = Vec::new();
-    for k in 0..resp.points.len().saturating_sub(1) {
-        let (a, b) = (&resp.points[k], &resp.points[k + 1]);
-        let (lo, hi) = (a.omega().min(b.omega()), a.omega().max(b.omega()));
-        if w < lo || w >= hi {
-            continue;
-        }
-        let t = (w - a.omega()) / (b.omega() - a.omega());
-        let lam = a
-            .lambda()
-            .iter()
-            .zip(b.lambda())
-            .map(|(u, v)| u + t * (v - u))
-            .collect();
-        out.push((lam, a.stable || b.stable));
-    }
-    out
+/// The harmonic-balance solutions of a branch at Ω, interpolated on the branch and corrected by
+/// Newton at Ω, in branch order, with the stability of their segment.
+fn solutions_at(
+    resp: &crate::sweep::FrequencyResponse,
+    sys: &mut Hbm,
+    w: f64,
+    solver: &crate::solver::SolverSettings,
+) -> Vec<(Vec<f64>, bool)> {
+    use crate::sweep::{crossings, lambda_at, segment_stable};
+    crossings(resp, w)
+        .map(|(k, t)| {
+            let mut lam = lambda_at(resp, k, t);
+            // A failed correction keeps the interpolated guess (the integration starts anyway).
+            let _ = crate::continuation::solve_at(sys, &mut lam, w, solver);
+            (lam, segment_stable(&resp.points[k], &resp.points[k + 1]))
+        })
+        .collect()
 }
 
 fn run_ramp(

@@ -594,9 +594,10 @@ fn apply_override(doc: &mut toml::Table, arg: &str) -> Result<(), ProblemError> 
         .split_once('=')
         .ok_or_else(|| err("expected section.key=value".into()))?;
     let path: Vec<&str> = key.trim().split('.').collect();
-    if path.len() != 2 || path.iter().any(|p| p.is_empty()) {
+    if path.len() < 2 || path.iter().any(|p| p.is_empty()) {
         return Err(err(format!(
-            "key `{}` must have the form section.key (e.g. model.b)",
+            "key `{}` must have the form section.key or section.table.key (e.g. model.b, \
+             design.weights.peak_amp)",
             key.trim()
         )));
     }
@@ -607,13 +608,21 @@ fn apply_override(doc: &mut toml::Table, arg: &str) -> Result<(), ProblemError> 
             .unwrap_or(toml::Value::String(value.to_string())),
         Err(_) => toml::Value::String(value.to_string()),
     };
-    let section = doc
-        .entry(path[0].to_string())
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let toml::Value::Table(t) = section else {
-        return Err(err(format!("`{}` is not a section", path[0])));
-    };
-    t.insert(path[1].to_string(), parsed);
+    // Walk (creating) the tables of the path, then set the last key.
+    let mut table = doc;
+    for (depth, name) in path[..path.len() - 1].iter().enumerate() {
+        let entry = table
+            .entry(name.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(t) = entry else {
+            return Err(err(format!(
+                "`{}` is not a table",
+                path[..=depth].join(".")
+            )));
+        };
+        table = t;
+    }
+    table.insert(path[path.len() - 1].to_string(), parsed);
     Ok(())
 }
 

@@ -14,12 +14,14 @@
 
 pub mod subproblem;
 
-use crate::hbm::{basis, Form, Hbm};
+use crate::hbm::{Form, Hbm};
 use crate::impact::Impact;
 use crate::map::interval_states;
 use crate::model::{Model, Param, RangeError};
 use crate::simulate::{state_from_hbm, static_state, steady_state, SteadySettings};
-use crate::sweep::{segment_stable, sweep, FrequencyResponse, SweepConfig, SweepError};
+use crate::sweep::{
+    crossings, lambda_at, segment_stable, sweep, FrequencyResponse, SweepConfig, SweepError,
+};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::sync::Mutex;
@@ -203,6 +205,21 @@ impl DesignConfig {
         ] {
             c(k, w, |v| v >= 0.0, "weights >= 0")?;
         }
+        if let Form::Aft { harmonics, samples } = self.form {
+            c(
+                "design.harmonics",
+                harmonics as f64,
+                |v| (1.0..=32.0).contains(&v),
+                "1 <= harmonics <= 32",
+            )?;
+            let min = crate::hbm::aft::min_samples(harmonics);
+            c(
+                "design.samples",
+                samples as f64,
+                |_| samples.is_power_of_two() && samples >= min,
+                &format!("a power of two >= {min} for {harmonics} harmonics"),
+            )?;
+        }
         c(
             "design.particles",
             self.particles as f64,
@@ -248,8 +265,8 @@ impl DesignConfig {
         c(
             "design.safe_tol",
             self.safe_tol,
-            |v| v > 0.0,
-            "safe_tol > 0",
+            |v| v >= 1e-12,
+            "safe_tol >= 1e-12",
         )?;
         Ok(())
     }
@@ -327,7 +344,9 @@ pub fn metrics_of(r: &FrequencyResponse, band: &Band, b: f64, range: (f64, f64))
     for k in 1..pts.len().saturating_sub(1) {
         let (p0, p1, p2) = (&pts[k - 1], &pts[k], &pts[k + 1]);
         let w = p1.omega();
-        if !(p1.stable && p0.stable && p2.stable) || w <= band.omega_lo || w >= band.omega_hi {
+        let inside =
+            |q: &crate::sweep::SweepPoint| q.omega() >= band.omega_lo && q.omega() <= band.omega_hi;
+        if !(p1.stable && p0.stable && p2.stable && inside(p0) && inside(p1) && inside(p2)) {
             continue;
         }
         let s = [p0.point.s, p1.point.s, p2.point.s];
@@ -499,8 +518,9 @@ pub struct HistoryEntry {
     pub stage: String,
     pub iteration: usize,
     pub x: Vec<f64>,
-    pub objective: f64,
-    pub violation: f64,
+    /// Objective and total violation (`null` where the design's sweep failed).
+    pub objective: Option<f64>,
+    pub violation: Option<f64>,
     /// Trust-region radius and acceptance (local stage).
     pub radius: Option<f64>,
     pub accepted: Option<bool>,
@@ -697,8 +717,8 @@ pub fn global_search(ev: &Evaluator, history: &mut Vec<HistoryEntry>) -> Result<
                 stage: "global".into(),
                 iteration: *it as usize,
                 x: x.clone(),
-                objective: e.objective,
-                violation: e.violation,
+                objective: e.objective.is_finite().then_some(e.objective),
+                violation: e.violation.is_finite().then_some(e.violation),
                 radius: None,
                 accepted: None,
             });
@@ -858,8 +878,8 @@ pub fn local_refine(
             stage: stage.into(),
             iteration: it,
             x: xt.clone(),
-            objective: et.objective,
-            violation: et.violation,
+            objective: et.objective.is_finite().then_some(et.objective),
+            violation: et.violation.is_finite().then_some(et.violation),
             radius: Some(radius),
             accepted: Some(accept && phit.is_finite()),
         });
@@ -986,18 +1006,9 @@ pub fn verify(
         for k in 0..d.verify_points {
             let w = band.omega_lo + band.width() * k as f64 / (d.verify_points - 1) as f64;
             // The stable multi-harmonic solution at w (the band is single-valued if it passed).
-            let seed = r.points.windows(2).find_map(|s| {
-                let (a, c) = (&s[0], &s[1]);
-                let (lo, hi) = (a.omega().min(c.omega()), a.omega().max(c.omega()));
-                (w >= lo && w <= hi && hi > lo && segment_stable(a, c)).then(|| {
-                    let t = (w - a.omega()) / (c.omega() - a.omega());
-                    a.lambda()
-                        .iter()
-                        .zip(c.lambda())
-                        .map(|(u, v)| u + t * (v - u))
-                        .collect::<Vec<f64>>()
-                })
-            });
+            let seed = crossings(r, w)
+                .find(|&(k, _)| segment_stable(&r.points[k], &r.points[k + 1]))
+                .map(|(k, t)| lambda_at(r, k, t));
             let Some(mut lam) = seed else {
                 notes.push(format!("no stable multi-harmonic solution at Ω = {w}"));
                 continue;
@@ -1084,8 +1095,15 @@ pub fn safe_range(
     // Boundary between a safe and an unsafe scan point: bisect on the state.
     let bisect = |mut a: f64, mut b: f64, safe_at_a: bool| -> (f64, Option<Metrics>) {
         let mut best = None;
-        while (b - a).abs() > tol {
+        // Capped: a tolerance below the float spacing must not loop forever.
+        for _ in 0..200 {
+            if (b - a).abs() <= tol {
+                break;
+            }
             let c = 0.5 * (a + b);
+            if c == a || c == b {
+                break;
+            }
             let m = eval(c);
             if safe(&m) == safe_at_a {
                 a = c;
@@ -1228,8 +1246,15 @@ pub fn optimise(
     let ranked = ev.ranked();
     let best = ranked
         .first()
+        .filter(|e| e.metrics.is_some())
         .cloned()
-        .ok_or_else(|| "no design could be evaluated".to_string())?;
+        .ok_or_else(|| {
+            let why = ranked
+                .first()
+                .and_then(|e| e.error.clone())
+                .unwrap_or_default();
+            format!("no design could be evaluated: {why}")
+        })?;
     let feasible = best.violation <= FEASIBILITY_TOL;
     // Every violated constraint, in declaration order (the hard band state first): their
     // violations are in different units, so none is singled out by size.
@@ -1260,20 +1285,4 @@ pub fn optimise(
         history,
         evaluations: ev.evaluations(),
     })
-}
-
-/// λ amplitude at Ω on a branch's stable segments (for reports); `None` if no stable solution.
-pub fn stable_amplitudes_at(r: &FrequencyResponse, w: f64) -> Vec<f64> {
-    r.points
-        .windows(2)
-        .filter(|s| segment_stable(&s[0], &s[1]))
-        .filter_map(|s| {
-            let (a, c) = (&s[0], &s[1]);
-            let (lo, hi) = (a.omega().min(c.omega()), a.omega().max(c.omega()));
-            (w >= lo && w <= hi && hi > lo).then(|| {
-                let t = (w - a.omega()) / (c.omega() - a.omega());
-                basis::amplitude(a.lambda(), 1) * (1.0 - t) + basis::amplitude(c.lambda(), 1) * t
-            })
-        })
-        .collect()
 }
