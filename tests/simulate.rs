@@ -27,36 +27,6 @@ fn geometry(m: &Model) -> ([f64; 3], [f64; 2], [f64; 2]) {
     )
 }
 
-/// Linear frequency response (α = 0, permanent contact f = λ − b): means and complex first
-/// harmonics `q = Re(Q·e^{iΩτ})` of [x1, y1, z1, x2, y2, z2, λ].
-fn linear_response(m: &Model, w: f64) -> (Vec<f64>, Vec<C>) {
-    let (a, mu, s) = geometry(m);
-    let mut k = DMatrix::<C>::zeros(7, 7);
-    let mut rhs = DVector::<C>::zeros(7);
-    let pcoef = C::new(1.0, 2.0 * m.xi_h * w);
-    for j in 0..2 {
-        for d in 0..3 {
-            let r = 3 * j + d;
-            let kk = m.support_k[j][d];
-            let c = 2.0 * m.support_xi[j][d] * kk.sqrt();
-            k[(r, r)] = C::new(kk - w * w, w * c);
-            k[(r, 6)] = s[j] * a[d] * mu[j] * pcoef;
-            k[(6, r)] = s[j] * a[d] * C::new(kk, w * c);
-        }
-    }
-    k[(6, 6)] = C::new(-w * w, 0.0) + (1.0 + m.mu1 + m.mu2) * pcoef;
-    rhs[6] = C::new(m.fpv, 0.0) + w * w * m.fe * (C::i() * m.error_phase_deg.to_radians()).exp();
-    let x = k.lu().solve(&rhs).expect("regular");
-    let mut mean = vec![0.0; 7];
-    for j in 0..2 {
-        for d in 0..3 {
-            mean[3 * j + d] = -s[j] * a[d] * mu[j] * m.fpm / m.support_k[j][d];
-        }
-    }
-    mean[6] = m.fpm + m.b;
-    (mean, x.iter().copied().collect())
-}
-
 /// The linear system of one contact mode (`mode` = 1 drive, 0 gap, −1 back; kh = 1, no dynamic
 /// forcing) as an augmented 15×15 matrix `[[A, c], [0, 0]]`: `y' = A·y + c`.
 fn mode_matrix(m: &Model, mode: i32) -> DMatrix<f64> {
@@ -167,7 +137,7 @@ fn linear_steady_state_and_floquet_match_analytic() {
         let eig = state_eigenvalues(&m, 1);
         for &w in &[0.3, 0.75, 1.3, 1.9] {
             let r = steady_state(&m, w, &static_state(&m), &settings).expect("steady state");
-            let (mean, amp) = linear_response(&m, w);
+            let (mean, amp) = common::linear_response(&m, w);
             assert_eq!(r.period, Some(1), "{name} Ω = {w}");
             assert_eq!(r.impact, Impact::None);
             assert_eq!(r.separations_per_period, 0.0);
@@ -205,7 +175,7 @@ fn linear_steady_state_and_floquet_match_analytic() {
     };
     let w = 1.3;
     let r = steady_state(m, w, &static_state(m), &plain).expect("plain steady state");
-    let (mean, amp) = linear_response(m, w);
+    let (mean, amp) = common::linear_response(m, w);
     assert!(!r.accelerated && r.period == Some(1));
     assert!((r.lambda_mean - mean[6]).abs() < 1e-7);
     assert!((r.lambda_amp - amp[6].norm()).abs() < 1e-7);
@@ -673,7 +643,7 @@ fn time_history_poincare_and_ramp() {
     assert_eq!(up, vec![0.5, 0.9, 1.3]);
     assert_eq!(down, vec![1.3, 0.9, 0.5]);
     for p in ramp.up.iter().chain(&ramp.down) {
-        let (mean, amp) = linear_response(lin, p.omega);
+        let (mean, amp) = common::linear_response(lin, p.omega);
         assert!((p.steady.lambda_mean - mean[6]).abs() < 1e-7);
         assert!((p.steady.lambda_amp - amp[6].norm()).abs() < 1e-7);
     }
