@@ -84,6 +84,13 @@ fn bad_override_names_the_argument() {
     let (ok, err) = sweep_text("override2", "", &["--set", "solver.method=secant"]);
     assert!(!ok);
     assert!(err.contains("secant") && err.contains("newton"), "{err}");
+    let (ok, err) = sweep_text("override3", "", &["--set", "simulate.rtol=2"]);
+    assert!(
+        !ok && err.contains("simulate.rtol") && err.contains("0 < rtol < 1"),
+        "{err}"
+    );
+    let (ok, err) = sweep_text("override4", "", &["--set", "design.weights.peak=1"]);
+    assert!(!ok && err.contains("peak"), "{err}");
 }
 
 #[test]

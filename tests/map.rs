@@ -93,6 +93,41 @@ fn a_row_equals_the_states_of_an_independent_sweep() {
 }
 
 #[test]
+fn an_aft_map_row_equals_an_independent_aft_sweep() {
+    // The map works with either harmonic-balance form.
+    let mut p = common::paper();
+    let form = gearopt::hbm::Form::Aft {
+        harmonics: 3,
+        samples: 512,
+    };
+    p.sweep.form = form;
+    let mut cfg = config(Param::B, (0.8, 0.8), 401, 1);
+    cfg.sweep.form = form;
+    let m = compute(&p.model, &cfg);
+    let r = sweep(&p.model.with(Param::B, 0.8), &p.sweep).unwrap();
+    let independent = states_from_sweep(&r, &m.xs, 0.8);
+    let dx = m.xs[1] - m.xs[0];
+    let events: Vec<f64> = r
+        .points
+        .iter()
+        .filter(|q| q.event.is_some())
+        .map(|q| q.omega())
+        .collect();
+    for (i, &w) in m.xs.iter().enumerate() {
+        let a = m.rows[0].states[i].unwrap();
+        if a != independent[i] {
+            assert!(
+                events.iter().any(|e| (e - w).abs() <= dx),
+                "Ω = {w}: {} vs {}",
+                a.label(),
+                independent[i].label()
+            );
+        }
+    }
+    assert!(m.rows[0].boundaries.len() >= 2);
+}
+
+#[test]
 fn linear_region_is_single_valued_without_impact() {
     let model = Model {
         alpha: 0.05,

@@ -288,7 +288,7 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
         );
     }
     if let Some(n) = a.validate {
-        let settings = crate::simulate::SteadySettings::default();
+        let settings = problem.simulate;
         let t = Instant::now();
         let val = crate::validation::validate(&problem.model, &sys, &resp, n, &settings);
         let v = &val.points;

@@ -110,7 +110,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
     let model = &problem.model;
     let settings = SteadySettings {
         floquet: true,
-        ..SteadySettings::default()
+        ..problem.simulate
     };
     if a.sweep {
         return run_ramp(a, &problem, &settings, &dir);

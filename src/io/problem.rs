@@ -8,6 +8,7 @@ use crate::hbm::Form;
 use crate::map::{ExtraStarts, MapConfig};
 use crate::model::{Harmonic, Model, Param, RangeError};
 use crate::optimise::{Band, Constraints, DesignConfig, Variable, Weights};
+use crate::simulate::{SteadySettings, Tolerances};
 use crate::solver::{Method, SolverSettings};
 use crate::stability::StabilitySettings;
 use crate::sweep::SweepConfig;
@@ -122,6 +123,15 @@ struct RawMap {
 
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
+struct RawSimulate {
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    strobe_tol: Option<f64>,
+    max_periods: Option<i64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 struct RawOperating {
     omega_lo: Option<f64>,
     omega_hi: Option<f64>,
@@ -176,6 +186,8 @@ struct RawProblem {
     map: RawMap,
     operating: Option<RawOperating>,
     design: Option<RawDesign>,
+    #[serde(default)]
+    simulate: RawSimulate,
 }
 
 /// A fully validated problem.
@@ -191,6 +203,8 @@ pub struct Problem {
     pub operating: Option<Band>,
     /// The `[design]` problem (needs `[operating]`).
     pub design: Option<DesignConfig>,
+    /// Time-integration settings (section `[simulate]`).
+    pub simulate: SteadySettings,
 }
 
 /// Parse a grid `NXxNY` (e.g. `801x501`).
@@ -444,6 +458,42 @@ impl RawProblem {
                 Some(band)
             }
         };
+        let ds = SteadySettings::default();
+        let si = self.simulate;
+        let simulate = SteadySettings {
+            tolerances: Tolerances {
+                rtol: si.rtol.unwrap_or(ds.tolerances.rtol),
+                atol: si.atol.unwrap_or(ds.tolerances.atol),
+                ..ds.tolerances
+            },
+            strobe_tol: si.strobe_tol.unwrap_or(ds.strobe_tol),
+            max_periods: match si.max_periods {
+                Some(v) => count("simulate.max_periods", v, 1)?,
+                None => ds.max_periods,
+            },
+            ..ds
+        };
+        simulate.validate().map_err(|e| match e {
+            crate::simulate::SimulateError::Setting {
+                name,
+                value,
+                allowed,
+            } => RangeError::new(
+                format!(
+                    "simulate.{}",
+                    name.trim_start_matches("tolerances.")
+                        .trim_start_matches("steady.")
+                ),
+                value,
+                allowed,
+            ),
+            other => RangeError {
+                key: "simulate".into(),
+                value: f64::NAN,
+                allowed: "valid time-integration settings".into(),
+                reason: other.to_string(),
+            },
+        })?;
         let design = match self.design {
             None => None,
             Some(d) => {
@@ -544,6 +594,7 @@ impl RawProblem {
                         None => dd.safe_grid,
                     },
                     safe_tol: d.safe_tol.unwrap_or(dd.safe_tol),
+                    time: simulate,
                 };
                 cfg.validate(&model, &band)?;
                 Some(cfg)
@@ -556,6 +607,7 @@ impl RawProblem {
             map,
             operating,
             design,
+            simulate,
         })
     }
 }

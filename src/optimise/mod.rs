@@ -115,6 +115,8 @@ pub struct DesignConfig {
     /// Grid of the safe-range scan and the bisection tolerance of its boundaries.
     pub safe_grid: usize,
     pub safe_tol: f64,
+    /// Time-integration settings of the verification (problem-file section `[simulate]`).
+    pub time: SteadySettings,
 }
 
 impl DesignConfig {
@@ -135,6 +137,7 @@ impl DesignConfig {
             candidates: 3,
             safe_grid: 41,
             safe_tol: 1e-4,
+            time: SteadySettings::default(),
         }
     }
 
@@ -1002,7 +1005,7 @@ pub fn verify(
     let mut time = Vec::new();
     if let Some(r) = &resp {
         let mut sys = Hbm::new(model, &form);
-        let settings = SteadySettings::default();
+        let settings = d.time;
         for k in 0..d.verify_points {
             let w = band.omega_lo + band.width() * k as f64 / (d.verify_points - 1) as f64;
             // The stable multi-harmonic solution at w (the band is single-valued if it passed).
