@@ -7,7 +7,7 @@ use crate::io::problem::Problem;
 use crate::map::{domain_map, ExtraStarts, MapConfig};
 use crate::model::Param;
 use crate::optimise::{
-    metrics, optimise, safe_range, Band, DesignConfig, Evaluation, Metrics, Outcome, SafeInterval,
+    optimise, safe_range, Band, DesignConfig, Evaluation, Metrics, Outcome, SafeInterval,
 };
 use crate::sweep::sweep;
 use anyhow::{bail, Context, Result};
@@ -649,6 +649,5 @@ fn report_md(
          every recommendation is confirmed with the multi-harmonic form and by time \
          integration before it is made."
     );
-    let _ = metrics;
     s
 }
