@@ -2,10 +2,9 @@
 //! Also H = 1, 5, 15, and the continuation alone (no stability) for the breakdown.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gearopt::continuation::{solve_at, trace};
-use gearopt::hbm::{Form, Hbm};
+use gearopt::hbm::Form;
 use gearopt::io::problem::load_problem;
-use gearopt::sweep::sweep;
+use gearopt::sweep::{sweep, trace_branch};
 use std::path::Path;
 use std::time::Duration;
 
@@ -37,23 +36,8 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| sweep(&q.model, &q.sweep).unwrap())
             });
         }
-        let cfg = p.sweep.clone();
         group.bench_function(format!("H{h}_continuation_only"), |b| {
-            b.iter(|| {
-                let mut sys = Hbm::new(&p.model, &cfg.form);
-                let mut x = sys.linear_guess(cfg.omega_min);
-                solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).unwrap();
-                trace(
-                    &mut sys,
-                    &x,
-                    cfg.omega_min,
-                    1.0,
-                    (cfg.omega_min, cfg.omega_max),
-                    &cfg.continuation,
-                    &cfg.solver,
-                )
-                .unwrap()
-            })
+            b.iter(|| trace_branch(&p.model, &p.sweep).unwrap())
         });
     }
     group.finish();

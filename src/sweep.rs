@@ -314,11 +314,17 @@ fn event_value(sys: &mut Hbm, p: &Point, ev: Event, st: &StabilitySettings) -> f
 /// Trace the frequency response of `model` (MODEL.md §4): start from the contact solution at
 /// Ω_min, continue through every fold to Ω_max, analyse every point, locate events.
 pub fn sweep(model: &Model, cfg: &SweepConfig) -> Result<FrequencyResponse, SweepError> {
+    let (mut sys, branch) = trace_branch(model, cfg)?;
+    analyse_branch(&mut sys, &branch, cfg)
+}
+
+/// The continuation part of [`sweep`] alone (no stability, no events besides folds): the
+/// system and the branch from the contact solution at Ω_min to Ω_max.
+pub fn trace_branch(model: &Model, cfg: &SweepConfig) -> Result<(Hbm, Branch), SweepError> {
     model.validate()?;
     cfg.validate()?;
-    let sys = Hbm::new(model, &cfg.form);
+    let mut sys = Hbm::new(model, &cfg.form);
     let mut x = sys.linear_guess(cfg.omega_min);
-    let mut sys = sys;
     continuation::solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).map_err(|e| {
         SweepError::Start {
             omega: cfg.omega_min,
@@ -326,7 +332,20 @@ pub fn sweep(model: &Model, cfg: &SweepConfig) -> Result<FrequencyResponse, Swee
             source: e,
         }
     })?;
-    sweep_from(&mut sys, &x, cfg.omega_min, 1.0, cfg)
+    let branch = continuation::trace(
+        &mut sys,
+        &x,
+        cfg.omega_min,
+        1.0,
+        (cfg.omega_min, cfg.omega_max),
+        &cfg.continuation,
+        &cfg.solver,
+    )
+    .map_err(|e| SweepError::Continuation {
+        model: model.describe(),
+        source: e,
+    })?;
+    Ok((sys, branch))
 }
 
 /// Continue and analyse the branch through the solution `x` at Ω = `omega`, in the direction of

@@ -3,28 +3,19 @@
 //! time samples and of harmonics, and an independent harmonic-balance code (pyHarm).
 
 mod common;
-use gearopt::continuation::{self, solve_at, Branch, PointKind, Residual};
+use gearopt::continuation::{solve_at, Branch, PointKind, Residual};
 use gearopt::hbm::{basis, Form, Hbm};
 use gearopt::model::Model;
 use gearopt::solver::SolverSettings;
-use gearopt::sweep::{sweep, SweepConfig};
+use gearopt::sweep::{sweep, trace_branch, SweepConfig};
 
 /// Trace a branch (no stability) for `model` with `form`.
 fn trace(model: &Model, form: Form) -> Branch {
-    let cfg = SweepConfig::default();
-    let mut sys = Hbm::new(model, &form);
-    let mut x = sys.linear_guess(cfg.omega_min);
-    solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).unwrap();
-    continuation::trace(
-        &mut sys,
-        &x,
-        cfg.omega_min,
-        1.0,
-        (cfg.omega_min, cfg.omega_max),
-        &cfg.continuation,
-        &cfg.solver,
-    )
-    .unwrap()
+    let cfg = SweepConfig {
+        form,
+        ..SweepConfig::default()
+    };
+    trace_branch(model, &cfg).unwrap().1
 }
 
 fn folds(b: &Branch) -> Vec<f64> {
