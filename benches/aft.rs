@@ -1,5 +1,6 @@
 //! Issue 4 target: full multi-harmonic (AFT) sweep of problems/paper.toml with H = 9 ≤ 50 ms.
-//! Also H = 1, 5, 15, and the continuation alone (no stability) for the breakdown.
+//! Also H = 1, 5, 15, the dense Hill computation at every point (`stability.track = false`) and
+//! the continuation alone (no stability) for the breakdown.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::hbm::Form;
@@ -23,13 +24,24 @@ fn bench(c: &mut Criterion) {
         };
         let r = sweep(&p.model, &p.sweep).expect("sweep");
         eprintln!(
-            "H = {h}: {} points, {} steps ({} rejected), {} corrector iterations",
-            r.stats.points, r.stats.steps, r.stats.rejected_steps, r.stats.corrector_iterations
+            "H = {h}: {} points, {} steps ({} rejected), {} corrector iterations, \
+             exponents continued at {} points",
+            r.stats.points,
+            r.stats.steps,
+            r.stats.rejected_steps,
+            r.stats.corrector_iterations,
+            r.stats.hill_continued
         );
         group.bench_function(format!("H{h}_full"), |b| {
             b.iter(|| sweep(&p.model, &p.sweep).unwrap())
         });
-        if h > 4 {
+        // The dense Hill computation at every point (no continued exponents), for the ratio.
+        let mut d = p.clone();
+        d.sweep.stability.track = false;
+        group.bench_function(format!("H{h}_full_dense_hill"), |b| {
+            b.iter(|| sweep(&d.model, &d.sweep).unwrap())
+        });
+        if h == 9 {
             let mut q = p.clone();
             q.sweep.stability.hill_harmonics = Some(4);
             group.bench_function(format!("H{h}_full_hill4"), |b| {

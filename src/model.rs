@@ -619,45 +619,56 @@ impl Structure {
         1 + self.oscillators.len()
     }
 
-    /// Dynamic stiffness blocks at ω, and their derivative with respect to ω.
+    /// Dynamic stiffness blocks at ω, and their derivative with respect to ω: the blocks of
+    /// `Z(σ)` at σ = iω (see [`Structure::dynamic_stiffness_at`]).
     pub fn dynamic_stiffness(&self, w: f64) -> (DynamicStiffness, DynamicStiffness) {
         let i = Complex64::i();
+        let (d, mut dd) = self.dynamic_stiffness_at(Complex64::new(0.0, w));
+        // d/dω = i·d/dσ.
+        dd.ll *= i;
+        for z in dd.lo.iter_mut().chain(&mut dd.ol).chain(&mut dd.oo) {
+            *z *= i;
+        }
+        (d, dd)
+    }
+
+    /// Blocks of `Z(σ) = K + σ·C + σ²·M` for a complex σ (the response `q·e^{στ}`), and their
+    /// derivative with respect to σ. At σ = iω this is the dynamic stiffness `D(iω)`; Hill's
+    /// method (MODEL.md §5) evaluates it at σ = s + ikΩ.
+    pub fn dynamic_stiffness_at(&self, sigma: Complex64) -> (DynamicStiffness, DynamicStiffness) {
         let ch = 2.0 * self.xi_h;
+        let one = Complex64::new(1.0, 0.0);
         let d = DynamicStiffness {
-            ll: Complex64::new(-w * w, w * ch * self.mesh_weight),
+            ll: sigma * sigma + sigma * (ch * self.mesh_weight),
             lo: self
                 .oscillators
                 .iter()
-                .map(|o| o.coupling * Complex64::new(o.k, w * o.c))
+                .map(|o| (sigma * o.c + o.k) * o.coupling)
                 .collect(),
             ol: self
                 .oscillators
                 .iter()
-                .map(|o| i * (w * ch * o.weight))
+                .map(|o| sigma * (ch * o.weight))
                 .collect(),
             oo: self
                 .oscillators
                 .iter()
-                .map(|o| Complex64::new(o.k - w * w, w * o.c))
+                .map(|o| sigma * sigma + sigma * o.c + o.k)
                 .collect(),
         };
         let dd = DynamicStiffness {
-            ll: Complex64::new(-2.0 * w, ch * self.mesh_weight),
+            ll: sigma * 2.0 + ch * self.mesh_weight,
             lo: self
                 .oscillators
                 .iter()
-                .map(|o| o.coupling * Complex64::new(0.0, o.c))
+                .map(|o| one * (o.c * o.coupling))
                 .collect(),
             ol: self
                 .oscillators
                 .iter()
-                .map(|o| i * (ch * o.weight))
+                .map(|o| one * (ch * o.weight))
                 .collect(),
-            oo: self
-                .oscillators
-                .iter()
-                .map(|o| Complex64::new(-2.0 * w, o.c))
-                .collect(),
+            oo: self.oscillators.iter().map(|o| sigma * 2.0 + o.c).collect(),
         };
         (d, dd)
     }
@@ -666,7 +677,15 @@ impl Structure {
     /// `A(ω)·Λ + B(ω)·P = F` with P the harmonic of the elastic mesh force kh·f.
     /// Returns `(A, B, dA/dω, dB/dω)`.
     pub fn condensed(&self, w: f64) -> (Complex64, Complex64, Complex64, Complex64) {
-        let (d, dd) = self.dynamic_stiffness(w);
+        let i = Complex64::i();
+        let (a, b, da, db) = self.condensed_at(Complex64::new(0.0, w));
+        (a, b, da * i, db * i)
+    }
+
+    /// The condensation of [`Structure::condensed`] for a complex σ (`Z(σ)` in place of
+    /// `D(iω)`), with derivatives with respect to σ: `(a, b, da/dσ, db/dσ)`.
+    pub fn condensed_at(&self, sigma: Complex64) -> (Complex64, Complex64, Complex64, Complex64) {
+        let (d, dd) = self.dynamic_stiffness_at(sigma);
         let mut a = d.ll;
         let mut b = Complex64::new(self.mesh_weight, 0.0);
         let mut da = dd.ll;

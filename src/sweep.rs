@@ -8,6 +8,7 @@ use crate::hbm::{basis, Form, Hbm};
 use crate::impact::Impact;
 use crate::model::{Model, RangeError};
 use crate::solver::{SolveError, SolverSettings};
+use crate::stability::tracking::{self, Track};
 use crate::stability::{Crossing, Stability, StabilityError, StabilitySettings};
 use serde::Serialize;
 
@@ -233,6 +234,11 @@ pub struct SweepStats {
     pub hill_inconsistent: usize,
     /// Events (folds, grazing, stability changes) whose location failed.
     pub unlocated_events: usize,
+    /// Branch points whose Floquet exponents were continued from the previous point instead
+    /// of computed densely (`stability.track`).
+    pub hill_continued: usize,
+    /// Runs of continued exponents that disagreed with the dense check and were recomputed.
+    pub hill_runs_redone: usize,
 }
 
 /// The result of [`sweep`].
@@ -270,13 +276,71 @@ pub enum SweepError {
 }
 
 /// Derived quantities of one branch point.
-fn analyse(sys: &mut Hbm, p: &Point, st: &StabilitySettings) -> Result<SweepPoint, StabilityError> {
-    let omega = p.param();
-    let lam = p.x();
-    let (lmin, lmax) = sys.lambda_extremes(lam);
-    let stability = sys.stability(lam, omega, st)?;
+/// Stability of a point, continued from a neighbour's exponents where that is reliable
+/// ([`crate::stability::tracking`]), else the dense Hill computation.
+fn stability_near(
+    sys: &mut Hbm,
+    p: &Point,
+    st: &StabilitySettings,
+    near: Option<&Track>,
+) -> Result<(Track, bool), StabilityError> {
+    if st.track {
+        if let Some(t) = near.and_then(|t| sys.stability_step(t, p.s, p.x(), p.param(), st)) {
+            return Ok((t, true));
+        }
+    }
+    Ok((sys.stability_start(p.s, p.x(), p.param(), st, near)?, false))
+}
+
+/// A run of consecutive branch points analysed with continued exponents.
+struct Run {
+    points: Vec<SweepPoint>,
+    tracks: Vec<Track>,
+    /// Points whose exponents were continued.
+    continued: usize,
+    /// The last point's exponents were continued, and their continuation to the first point
+    /// of the next run (the check against that run's dense anchor), if it was reliable.
+    last_continued: bool,
+    lookahead: Option<Stability>,
+}
+
+fn analyse_run(
+    sys: &mut Hbm,
+    pts: &[Point],
+    next: Option<&Point>,
+    st: &StabilitySettings,
+) -> Result<Run, StabilityError> {
+    let mut run = Run {
+        points: Vec::with_capacity(pts.len()),
+        tracks: Vec::with_capacity(pts.len()),
+        continued: 0,
+        last_continued: false,
+        lookahead: None,
+    };
+    for p in pts {
+        let (t, cont) = stability_near(sys, p, st, run.tracks.last())?;
+        run.continued += cont as usize;
+        run.last_continued = cont;
+        run.points.push(point_of(sys, p, t.stability.clone()));
+        run.tracks.push(t);
+    }
+    if let (true, Some(q), Some(t)) = (run.last_continued, next, run.tracks.last()) {
+        run.lookahead = sys
+            .stability_step(t, q.s, q.x(), q.param(), st)
+            .map(|t| t.stability);
+    }
+    Ok(run)
+}
+
+/// The same exponents (to 1e-7, relative) and verdict.
+fn same_stability(a: &Stability, b: &Stability) -> bool {
+    a.stable == b.stable && tracking::same_exponents(&a.exponents, &b.exponents, 1e-7)
+}
+
+fn point_of(sys: &mut Hbm, p: &Point, stability: Stability) -> SweepPoint {
+    let (lmin, lmax) = sys.lambda_extremes(p.x());
     let b = sys.model().b;
-    Ok(SweepPoint {
+    SweepPoint {
         point: p.clone(),
         lambda_min: lmin,
         lambda_max: lmax,
@@ -284,7 +348,7 @@ fn analyse(sys: &mut Hbm, p: &Point, st: &StabilitySettings) -> Result<SweepPoin
         stability,
         impact: Impact::classify(lmin, lmax, b),
         event: (p.kind == PointKind::Fold).then_some(Event::Fold),
-    })
+    }
 }
 
 /// The grazing conditions of MODEL.md §6 as functions that change sign at the event.
@@ -297,15 +361,20 @@ fn graze_value(ev: Event, lambda_min: f64, lambda_max: f64, b: f64) -> f64 {
 }
 
 /// Event functions along the branch (grazing conditions of MODEL.md §6 and stability).
-fn event_value(sys: &mut Hbm, p: &Point, ev: Event, st: &StabilitySettings) -> f64 {
+fn event_value(
+    sys: &mut Hbm,
+    p: &Point,
+    ev: Event,
+    st: &StabilitySettings,
+    near: Option<&Track>,
+) -> f64 {
     match ev {
         Event::Separation | Event::BackContact | Event::DriveContactLoss => {
             let (lmin, lmax) = sys.lambda_extremes(p.x());
             graze_value(ev, lmin, lmax, sys.model().b)
         }
-        Event::Bifurcation(_) => sys
-            .stability(p.x(), p.param(), st)
-            .map(|s| s.max_re)
+        Event::Bifurcation(_) => stability_near(sys, p, st, near)
+            .map(|(t, _)| t.stability.max_re)
             .unwrap_or(f64::NAN),
         Event::Fold => p.tangent[p.tangent.len() - 1],
     }
@@ -381,21 +450,56 @@ pub fn analyse_branch(
 ) -> Result<FrequencyResponse, SweepError> {
     use rayon::prelude::*;
     let st = cfg.stability;
-    // Every point's analysis is independent once the branch is traced: in parallel, one system
-    // copy (with its FFT buffers) per worker; the result does not depend on the scheduling.
-    let base: Vec<SweepPoint> = if cfg.parallel {
-        branch
-            .points
+    let pts = &branch.points;
+    // Runs of `anchor_every` points, each started by a dense anchor, are independent once the
+    // branch is traced: in parallel, one system copy (with its FFT buffers) per worker. The run
+    // boundaries are fixed, so the result does not depend on the scheduling.
+    let k = if st.track { st.anchor_every.max(1) } else { 1 };
+    let starts: Vec<usize> = (0..pts.len()).step_by(k).collect();
+    let run_at = |s: &mut Hbm, i: usize| {
+        let end = (i + k).min(pts.len());
+        analyse_run(s, &pts[i..end], pts.get(end), &st)
+    };
+    let mut runs: Vec<Run> = if cfg.parallel {
+        starts
             .par_iter()
-            .map_init(|| sys.clone(), |s, p| analyse(s, p, &st))
+            .map_init(|| sys.clone(), |s, &i| run_at(s, i))
             .collect::<Result<_, _>>()?
     } else {
-        branch
-            .points
+        starts
             .iter()
-            .map(|p| analyse(sys, p, &st))
+            .map(|&i| run_at(sys, i))
             .collect::<Result<_, _>>()?
     };
+    // Check every run that ends on continued exponents against the dense computation at the
+    // next anchor (or at its own last point); redo a run that disagrees densely.
+    let mut redone = 0;
+    for r in 0..runs.len() {
+        if !runs[r].last_continued {
+            continue;
+        }
+        let ok = match (&runs[r].lookahead, runs.get(r + 1)) {
+            (Some(l), Some(next)) => same_stability(l, &next.points[0].stability),
+            _ => {
+                let last = runs[r].points.len() - 1;
+                let p = &pts[starts[r] + last];
+                let dense = sys.stability(p.x(), p.param(), &st)?;
+                same_stability(&dense, &runs[r].points[last].stability)
+            }
+        };
+        if !ok {
+            redone += 1;
+            let i = starts[r];
+            let end = (i + k).min(pts.len());
+            let dense = StabilitySettings { track: false, ..st };
+            runs[r] = analyse_run(sys, &pts[i..end], None, &dense)?;
+        }
+    }
+    let continued = runs.iter().map(|r| r.continued).sum();
+    let (base, tracks): (Vec<SweepPoint>, Vec<Track>) = runs
+        .into_iter()
+        .flat_map(|r| r.points.into_iter().zip(r.tracks))
+        .unzip();
     // Locate grazing points and non-fold stability changes between consecutive points; an event
     // whose location fails is counted (the state change then falls between the two points).
     let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
@@ -417,12 +521,13 @@ pub fn analyse_branch(
                     sys,
                     &a.point,
                     &b.point,
-                    |s, q| event_value(s, q, ev, &st),
+                    |s, q| event_value(s, q, ev, &st, None),
                     &cfg.solver,
                     cfg.continuation.locate_tol,
                 ) {
                     Some(p) => {
-                        let mut sp = analyse(sys, &p, &st)?;
+                        let (t, _) = stability_near(sys, &p, &st, Some(&tracks[k]))?;
+                        let mut sp = point_of(sys, &p, t.stability);
                         sp.event = Some(ev);
                         found.push(sp);
                     }
@@ -437,12 +542,13 @@ pub fn analyse_branch(
                 sys,
                 &a.point,
                 &b.point,
-                |s, q| event_value(s, q, probe, &st),
+                |s, q| event_value(s, q, probe, &st, Some(&tracks[k])),
                 &cfg.solver,
                 cfg.continuation.locate_tol,
             ) {
                 Some(p) => {
-                    let mut sp = analyse(sys, &p, &st)?;
+                    let (t, _) = stability_near(sys, &p, &st, Some(&tracks[k]))?;
+                    let mut sp = point_of(sys, &p, t.stability);
                     sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
                     sp.stable = false;
                     found.push(sp);
@@ -456,6 +562,8 @@ pub fn analyse_branch(
     let b = sys.model().b;
     let mut r = summarise(points, branch, b);
     r.stats.unlocated_events = unlocated + branch.unlocated;
+    r.stats.hill_continued = continued;
+    r.stats.hill_runs_redone = redone;
     Ok(r)
 }
 
@@ -619,6 +727,8 @@ fn summarise(points: Vec<SweepPoint>, branch: &Branch, b: f64) -> FrequencyRespo
         evaluations: branch.evaluations,
         hill_inconsistent: points.iter().filter(|p| !p.stability.consistent).count(),
         unlocated_events: 0,
+        hill_continued: 0,
+        hill_runs_redone: 0,
     };
     FrequencyResponse {
         points,

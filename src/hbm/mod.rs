@@ -16,6 +16,7 @@ pub mod df;
 
 use crate::continuation::Residual;
 use crate::model::{Model, Structure, COORDINATES};
+use crate::stability::tracking::{self, Track};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -319,14 +320,60 @@ impl Hbm {
         omega: f64,
         settings: &crate::stability::StabilitySettings,
     ) -> Result<crate::stability::Stability, crate::stability::StabilityError> {
+        self.with_hill_jacobian(lam, settings, |s, dp| {
+            crate::stability::hill(s, omega, dp, settings)
+        })
+    }
+
+    /// [`Hbm::stability`], prepared for continuing the exponents to the next branch point
+    /// ([`crate::stability::tracking`]).
+    pub fn stability_start(
+        &mut self,
+        at: f64,
+        lam: &[f64],
+        omega: f64,
+        settings: &crate::stability::StabilitySettings,
+        previous: Option<&Track>,
+    ) -> Result<Track, crate::stability::StabilityError> {
+        self.with_hill_jacobian(lam, settings, |s, dp| {
+            tracking::start(s, at, omega, dp, settings, previous)
+        })
+    }
+
+    /// The exponents of `prev` continued to the solution `(λ, Ω)`; `None` when the
+    /// continuation is not reliable there (the caller then uses [`Hbm::stability_start`]).
+    pub fn stability_step(
+        &mut self,
+        prev: &Track,
+        at: f64,
+        lam: &[f64],
+        omega: f64,
+        settings: &crate::stability::StabilitySettings,
+    ) -> Option<Track> {
+        if !prev.continuable() {
+            return None;
+        }
+        self.with_hill_jacobian(lam, settings, |s, dp| {
+            tracking::step(prev, s, at, omega, dp, settings)
+        })
+    }
+
+    /// Run `f` with the structure and the mesh-force Jacobian of the Hill matrix at λ (its
+    /// leading block when `hill_harmonics` is below H).
+    fn with_hill_jacobian<T>(
+        &mut self,
+        lam: &[f64],
+        settings: &crate::stability::StabilitySettings,
+        f: impl FnOnce(&Structure, &DMatrix<f64>) -> T,
+    ) -> T {
         self.mesh.eval(lam, &mut self.p, Some(&mut self.dp));
         match settings.hill_harmonics {
             Some(hs) if hs < self.h => {
                 let n = basis::len(hs);
                 let dp = self.dp.view((0, 0), (n, n)).into_owned();
-                crate::stability::hill(&self.structure, omega, &dp, settings)
+                f(&self.structure, &dp)
             }
-            _ => crate::stability::hill(&self.structure, omega, &self.dp, settings),
+            _ => f(&self.structure, &self.dp),
         }
     }
 

@@ -105,6 +105,8 @@ struct RawStability {
     copy_tol: Option<f64>,
     edge_tol: Option<f64>,
     hill_harmonics: Option<i64>,
+    track: Option<bool>,
+    anchor_every: Option<i64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -361,6 +363,11 @@ impl RawProblem {
             hill_harmonics: match self.stability.hill_harmonics {
                 Some(v) => Some(count("stability.hill_harmonics", v, 1)?),
                 None => None,
+            },
+            track: self.stability.track.unwrap_or(dst.track),
+            anchor_every: match self.stability.anchor_every {
+                Some(v) => count("stability.anchor_every", v, 1)?,
+                None => dst.anchor_every,
             },
         };
         let sweep = SweepConfig {

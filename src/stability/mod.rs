@@ -28,6 +28,8 @@
 //! iΩ); the check result is reported with every point, and time-domain Floquet multipliers are
 //! the independent confirmation.
 
+pub mod tracking;
+
 use crate::hbm::{basis, full_jacobian};
 use crate::linalg::eigenvalues;
 use crate::model::Structure;
@@ -50,6 +52,13 @@ pub struct StabilitySettings {
     /// matrix of order H_s on the H-harmonic solution: the central exponents converge fast in
     /// H_s, and the cost falls as H_s³ (see the README for the measured agreement).
     pub hill_harmonics: Option<usize>,
+    /// Continue the exponents from point to point along a branch by Newton's method on the
+    /// condensed characteristic matrix ([`tracking`]), with the dense computation at anchors,
+    /// wherever the continuation is not reliable, and as the check at the end of every run of
+    /// continued points. Off: the dense computation at every point.
+    pub track: bool,
+    /// Branch points per run of continued exponents (a dense anchor starts each run).
+    pub anchor_every: usize,
 }
 
 impl Default for StabilitySettings {
@@ -58,6 +67,8 @@ impl Default for StabilitySettings {
             copy_tol: 1e-3,
             edge_tol: 0.05,
             hill_harmonics: None,
+            track: true,
+            anchor_every: 64,
         }
     }
 }
@@ -99,8 +110,9 @@ pub struct Stability {
     pub stable: bool,
     /// The selection passed its consistency check (count, conjugate closure modulo iΩ).
     pub consistent: bool,
-    /// Number of eigenvalues skipped as copies of already selected multipliers.
-    pub skipped_copies: usize,
+    /// Number of eigenvalues skipped as copies of already selected multipliers (`None` when
+    /// the exponents were continued from a neighbouring point, see [`tracking`]).
+    pub skipped_copies: Option<usize>,
 }
 
 impl Stability {
@@ -272,28 +284,42 @@ pub fn hill(
                         || same_multiplier(q, zc, omega, settings.copy_tol)
                 })
         });
-    let mut decoupled = Vec::new();
-    for &(k, c, mult) in &s.decoupled {
-        // Roots of s² + c·s + k = 0.
-        let disc = Complex64::new(c * c - 4.0 * k, 0.0).sqrt();
-        for _ in 0..mult {
-            decoupled.push((-c + disc) * 0.5);
-            decoupled.push((-c - disc) * 0.5);
+    tracking::sort_exponents(&mut selected);
+    Ok(Stability::new(s, selected, consistent, Some(skipped)))
+}
+
+impl Stability {
+    /// The stability of a selected set of coupled exponents, with the exponents of the
+    /// uncoupled support combinations added analytically.
+    fn new(
+        s: &Structure,
+        exponents: Vec<Complex64>,
+        consistent: bool,
+        skipped_copies: Option<usize>,
+    ) -> Self {
+        let mut decoupled = Vec::new();
+        for &(k, c, mult) in &s.decoupled {
+            // Roots of s² + c·s + k = 0.
+            let disc = Complex64::new(c * c - 4.0 * k, 0.0).sqrt();
+            for _ in 0..mult {
+                decoupled.push((-c + disc) * 0.5);
+                decoupled.push((-c - disc) * 0.5);
+            }
+        }
+        let critical = exponents
+            .iter()
+            .copied()
+            .max_by(|x, y| x.re.total_cmp(&y.re))
+            .unwrap_or(Complex64::new(f64::NAN, 0.0));
+        let max_re = critical.re;
+        Stability {
+            exponents,
+            decoupled,
+            max_re,
+            critical,
+            stable: max_re < 0.0,
+            consistent,
+            skipped_copies,
         }
     }
-    let critical = selected
-        .iter()
-        .copied()
-        .max_by(|x, y| x.re.total_cmp(&y.re))
-        .unwrap_or(Complex64::new(f64::NAN, 0.0));
-    let max_re = critical.re;
-    Ok(Stability {
-        exponents: selected,
-        decoupled,
-        max_re,
-        critical,
-        stable: max_re < 0.0,
-        consistent,
-        skipped_copies: skipped,
-    })
 }

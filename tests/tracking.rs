@@ -1,0 +1,175 @@
+//! Floquet exponents continued along a branch (stability::tracking, MODEL.md §5) against the
+//! dense Hill computation: the condensed characteristic matrix at s = 0 is the harmonic-balance
+//! Jacobian, its roots are the Hill eigenvalues, and a sweep with continued exponents gives the
+//! dense exponents and verdicts at every point.
+
+mod common;
+use gearopt::hbm::{Form, Hbm};
+use gearopt::stability::tracking::{same_exponents, Characteristic};
+use gearopt::stability::{hill, StabilitySettings};
+use gearopt::sweep::{sweep, SweepConfig};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64 as C;
+
+fn aft(h: usize) -> Form {
+    Form::Aft {
+        harmonics: h,
+        samples: Form::default_samples(h),
+    }
+}
+
+/// T(0) = A(0) + B(0)·∂P/∂λ is the Jacobian of the condensed harmonic-balance residual, an
+/// independent assembly (real harmonic-by-harmonic condensation at hΩ).
+#[test]
+fn characteristic_matrix_at_zero_is_the_hbm_jacobian() {
+    let p = common::paper();
+    for form in [Form::Df, aft(5)] {
+        let mut cfg = p.sweep.clone();
+        cfg.form = form;
+        let r = sweep(&p.model, &cfg).unwrap();
+        let mut sys = Hbm::new(&p.model, &form);
+        let s = p.model.structure_reduced();
+        let n = sys.len();
+        for q in r.points.iter().step_by(23) {
+            let (_, dp) = sys.mesh_force(q.lambda());
+            let dp = dp.clone();
+            let mut jac = DMatrix::zeros(n, n + 1);
+            let mut res = vec![0.0; n];
+            sys.residual(q.lambda(), q.omega(), &mut res, Some(&mut jac));
+            let ch = Characteristic::new(&s, q.omega(), &dp);
+            let mut t = DMatrix::zeros(n, n);
+            let mut dt = DMatrix::zeros(n, n);
+            ch.eval(C::new(0.0, 0.0), &mut t, &mut dt);
+            let scale = jac.columns(0, n).amax();
+            for i in 0..n {
+                for j in 0..n {
+                    let d = (t[(i, j)] - C::new(jac[(i, j)], 0.0)).norm();
+                    assert!(
+                        d <= 1e-12 * scale,
+                        "{form:?} Ω = {}: ({i},{j}) {d:e}",
+                        q.omega()
+                    );
+                }
+            }
+            // dT/ds against a central difference.
+            let s0 = C::new(-0.02, 0.3 * q.omega());
+            let hstep = 1e-6;
+            let (mut tp, mut tm, mut dd) = (t.clone(), t.clone(), t.clone());
+            ch.eval(s0 + hstep, &mut tp, &mut dd);
+            ch.eval(s0 - hstep, &mut tm, &mut dd);
+            ch.eval(s0, &mut t, &mut dt);
+            let fd = (tp - tm) / C::new(2.0 * hstep, 0.0);
+            let err = (fd - &dt).iter().map(|z| z.norm()).fold(0.0, f64::max)
+                / dt.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            assert!(
+                err < 1e-7,
+                "{form:?} Ω = {}: dT/ds error {err:e}",
+                q.omega()
+            );
+        }
+    }
+}
+
+/// Every selected Hill exponent is a root of det T: Newton on T(s)·v = 0 from a perturbed guess
+/// converges back to it.
+#[test]
+fn selected_hill_exponents_are_roots_of_the_characteristic_matrix() {
+    let p = common::paper();
+    let form = aft(9);
+    let mut cfg = p.sweep.clone();
+    cfg.form = form;
+    let r = sweep(&p.model, &cfg).unwrap();
+    let mut sys = Hbm::new(&p.model, &form);
+    let s = p.model.structure_reduced();
+    let st = StabilitySettings::default();
+    let mut checked = 0;
+    for q in r.points.iter().step_by(17) {
+        let (_, dp) = sys.mesh_force(q.lambda());
+        let dp = dp.clone();
+        let dense = hill(&s, q.omega(), &dp, &st).unwrap();
+        let ch = Characteristic::new(&s, q.omega(), &dp);
+        let n = dp.nrows();
+        for &z in &dense.exponents {
+            // A guess 1e-4 off and a generic vector: the root found must be z.
+            let guess = z + C::new(1e-4, -1e-4);
+            let v0 = DVector::from_fn(n, |i, _| C::new(1.0 / (1.0 + i as f64), 0.3));
+            if let Some((root, _)) = ch.refine(guess, &v0) {
+                // Another root may be closer to a poor guess; only count z's own.
+                if (root - z).norm() < 1e-5 {
+                    assert!(
+                        (root - z).norm() <= 1e-9 * (1.0 + z.norm()),
+                        "Ω = {}: {z} vs root {root}",
+                        q.omega()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 60, "only {checked} exponents confirmed");
+}
+
+/// Compares at every regular point; returns how many of them had continued exponents.
+fn compare_with_dense(form: Form) -> usize {
+    let p = common::paper();
+    let mut cfg: SweepConfig = p.sweep.clone();
+    cfg.form = form;
+    cfg.stability.track = true;
+    let fast = sweep(&p.model, &cfg).unwrap();
+    cfg.stability.track = false;
+    let dense = sweep(&p.model, &cfg).unwrap();
+    assert_eq!(fast.points.len(), dense.points.len());
+    let mut continued = 0;
+    let mut inconsistent = 0;
+    for (a, b) in fast.points.iter().zip(&dense.points) {
+        // Located events are solved separately; where the dense selection fails its own
+        // consistency check the continued set (consistent by construction) is reported.
+        if a.event.is_some() || b.event.is_some() || !b.stability.consistent {
+            inconsistent += !b.stability.consistent as usize;
+            continue;
+        }
+        assert_eq!(a.omega(), b.omega(), "the same branch");
+        assert_eq!(a.stable, b.stable, "{form:?} Ω = {}", a.omega());
+        assert!(
+            same_exponents(&a.stability.exponents, &b.stability.exponents, 1e-7),
+            "{form:?} Ω = {}: {:?} vs {:?}",
+            a.omega(),
+            a.stability.exponents,
+            b.stability.exponents
+        );
+        continued += a.stability.skipped_copies.is_none() as usize;
+    }
+    // The located events (stability changes are located on the continued exponents).
+    assert_eq!(fast.bifurcations.len(), dense.bifurcations.len());
+    for (a, b) in fast.bifurcations.iter().zip(&dense.bifurcations) {
+        assert_eq!(a.kind, b.kind);
+        assert!((a.omega - b.omega).abs() < 1e-7, "{a:?} vs {b:?}");
+    }
+    assert_eq!(fast.folds.len(), dense.folds.len());
+    eprintln!(
+        "{form:?}: {continued} of {} points continued ({} in the runs), {} runs redone, \
+         {inconsistent} dense selections inconsistent",
+        fast.points.len(),
+        fast.stats.hill_continued,
+        fast.stats.hill_runs_redone,
+    );
+    assert!(fast.stats.hill_continued >= continued);
+    continued
+}
+
+#[test]
+fn continued_exponents_equal_the_dense_ones_aft9() {
+    let p = common::paper();
+    let continued = compare_with_dense(aft(9));
+    // The fast path carries the sweep: most points are continued, not computed densely.
+    let mut cfg = p.sweep.clone();
+    cfg.form = aft(9);
+    let n = sweep(&p.model, &cfg).unwrap().points.len();
+    assert!(continued * 10 >= n * 8, "{continued} of {n}");
+}
+
+#[test]
+fn continued_exponents_equal_the_dense_ones_aft5_and_df() {
+    compare_with_dense(aft(5));
+    compare_with_dense(Form::Df);
+}
