@@ -281,9 +281,25 @@ pub fn trace<S: Residual>(
     x0: &[f64],
     p0: f64,
     direction: f64,
+    range: (f64, f64),
+    settings: &Settings,
+    solver: &SolverSettings,
+) -> Result<Branch, ContinuationError> {
+    trace_observed(sys, x0, p0, direction, range, settings, solver, |_| {})
+}
+
+/// [`trace`], calling `observe` with every point as it is added to the branch (points are only
+/// ever appended), so that a caller can analyse the branch while it is traced.
+#[allow(clippy::too_many_arguments)]
+pub fn trace_observed<S: Residual>(
+    sys: &mut S,
+    x0: &[f64],
+    p0: f64,
+    direction: f64,
     (p_lo, p_hi): (f64, f64),
     settings: &Settings,
     solver: &SolverSettings,
+    mut observe: impl FnMut(&Point),
 ) -> Result<Branch, ContinuationError> {
     let n = sys.dim();
     let mut ctx = Ctx {
@@ -299,13 +315,15 @@ pub fn trace<S: Residual>(
         .tangent(&y0, &e)
         .ok_or(ContinuationError::Tangent { param: p0 })?;
     let mut branch = Branch::default();
-    branch.points.push(Point {
+    let start = Point {
         y: y0,
         tangent: t0,
         s: 0.0,
         iterations: 0,
         kind: PointKind::Start,
-    });
+    };
+    observe(&start);
+    branch.points.push(start);
     let cos_max = settings.max_angle_deg.to_radians().cos();
     let mut ds = settings.ds.clamp(settings.ds_min, settings.ds_max);
     let mut attempts = 0usize;
@@ -408,6 +426,7 @@ pub fn trace<S: Residual>(
             });
             if f.param() >= p_lo && f.param() <= p_hi {
                 f.kind = PointKind::Fold;
+                observe(&f);
                 branch.points.push(f);
             } else {
                 // The branch left the range and turned back within this step: it ends at the
@@ -429,6 +448,7 @@ pub fn trace<S: Residual>(
                 endp.y[n] = bound;
             }
             endp.kind = PointKind::End;
+            observe(&endp);
             branch.points.push(endp);
             break;
         }
@@ -448,10 +468,12 @@ pub fn trace<S: Residual>(
             .sum();
         if branch.steps > 10 && dist < step && same_way > 0.0 {
             p.kind = PointKind::End;
+            observe(&p);
             branch.points.push(p);
             branch.closed = true;
             break;
         }
+        observe(&p);
         branch.points.push(p);
         // Step-size adaptation: grow when the corrector was quick and the tangent barely
         // turned, shrink towards the angle target otherwise.
@@ -490,13 +512,17 @@ fn locate<S: Residual>(
     if fa * fb > 0.0 {
         return None;
     }
+    // Illinois steps; after two in a row that leave the far end in place (which is how a
+    // secant method creeps up on a jump of g, as the selection of Floquet exponents can make),
+    // a bisection step.
+    let mut same_side = 0;
     for _ in 0..200 {
         if (b - a).abs() <= tol {
             break;
         }
         let mut c = (a * fb - b * fa) / (fb - fa);
         let (lo, hi) = (a.min(b), a.max(b));
-        if !(c > lo && c < hi) {
+        if !(c > lo && c < hi) || same_side >= 2 {
             c = 0.5 * (a + b);
         }
         let pc = ctx.point_along(from, c).ok()?;
@@ -507,8 +533,10 @@ fn locate<S: Residual>(
         if fc * fb < 0.0 {
             a = b;
             fa = fb;
+            same_side = 0;
         } else {
             fa *= 0.5;
+            same_side += 1;
         }
         b = c;
         fb = fc;

@@ -28,6 +28,85 @@ pub fn eigenvalues(a: &mut [f64], n: usize) -> Result<Vec<Complex64>, EigenError
     Ok(out)
 }
 
+/// Solves `a·x = b` for the `n × n` complex row-major matrix `a` by Gaussian elimination with
+/// partial pivoting (`b` is overwritten by `x`): the inner solve of the continued Hill
+/// exponents. `false` when a pivot is zero or not finite (singular to working precision).
+pub fn solve_complex(a: &[Complex64], n: usize, b: &mut [Complex64]) -> bool {
+    solve_complex_many(a, n, b, 1)
+}
+
+/// [`solve_complex`] for `m` right-hand sides at once: `b` is `n × m`, row-major.
+///
+/// The elimination runs on split real and imaginary parts: the complex products become plain
+/// multiply-adds along contiguous rows, which the compiler vectorises.
+pub fn solve_complex_many(a: &[Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
+    assert_eq!(a.len(), n * n);
+    assert_eq!(b.len(), n * m);
+    // Rows of the augmented matrix [A | B], split: width n + m.
+    let w = n + m;
+    let mut re = vec![0.0; n * w];
+    let mut im = vec![0.0; n * w];
+    for r in 0..n {
+        for c in 0..n {
+            re[r * w + c] = a[r * n + c].re;
+            im[r * w + c] = a[r * n + c].im;
+        }
+        for c in 0..m {
+            re[r * w + n + c] = b[r * m + c].re;
+            im[r * w + n + c] = b[r * m + c].im;
+        }
+    }
+    for k in 0..n {
+        let norm = |r: usize| re[r * w + k] * re[r * w + k] + im[r * w + k] * im[r * w + k];
+        let (mut p, mut best) = (k, norm(k));
+        for r in k + 1..n {
+            let v = norm(r);
+            if v > best {
+                (p, best) = (r, v);
+            }
+        }
+        if !(best > 0.0 && best.is_finite()) {
+            return false;
+        }
+        if p != k {
+            for c in k..w {
+                re.swap(k * w + c, p * w + c);
+                im.swap(k * w + c, p * w + c);
+            }
+        }
+        let inv = 1.0 / Complex64::new(re[k * w + k], im[k * w + k]);
+        let (re_top, re_rest) = re.split_at_mut((k + 1) * w);
+        let (im_top, im_rest) = im.split_at_mut((k + 1) * w);
+        let (pr, pi) = (&re_top[k * w + k + 1..], &im_top[k * w + k + 1..]);
+        for r in 0..n - k - 1 {
+            let (rr, ri) = (
+                &mut re_rest[r * w + k..(r + 1) * w],
+                &mut im_rest[r * w + k..(r + 1) * w],
+            );
+            let f = Complex64::new(rr[0], ri[0]) * inv;
+            if f.re == 0.0 && f.im == 0.0 {
+                continue;
+            }
+            for (((xr, xi), &yr), &yi) in rr[1..].iter_mut().zip(ri[1..].iter_mut()).zip(pr).zip(pi)
+            {
+                *xr -= f.re * yr - f.im * yi;
+                *xi -= f.re * yi + f.im * yr;
+            }
+        }
+    }
+    for k in (0..n).rev() {
+        let d = Complex64::new(re[k * w + k], im[k * w + k]);
+        for j in 0..m {
+            let mut s = Complex64::new(re[k * w + n + j], im[k * w + n + j]);
+            for c in k + 1..n {
+                s -= Complex64::new(re[k * w + c], im[k * w + c]) * b[c * m + j];
+            }
+            b[k * m + j] = s / d;
+        }
+    }
+    b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
+}
+
 /// Diagonal similarity scaling by powers of two so that rows and columns have comparable norms.
 fn balance(a: &mut [f64], n: usize) {
     const RADIX: f64 = 2.0;
@@ -74,6 +153,7 @@ fn balance(a: &mut [f64], n: usize) {
 /// Householder reduction to upper Hessenberg form (similarity transform).
 fn hessenberg(a: &mut [f64], n: usize) {
     let mut v = vec![0.0; n];
+    let mut w = vec![0.0; n];
     for k in 0..n.saturating_sub(2) {
         let mut norm = 0.0;
         for i in k + 1..n {
@@ -94,11 +174,19 @@ fn hessenberg(a: &mut [f64], n: usize) {
             continue;
         }
         let beta = 2.0 / vv;
-        // A ← (I − βvvᵀ)·A on rows k+1.., columns k..
-        for j in k..n {
-            let s: f64 = (k + 1..n).map(|i| v[i] * a[i * n + j]).sum::<f64>() * beta;
-            for i in k + 1..n {
-                a[i * n + j] -= s * v[i];
+        // A ← (I − βvvᵀ)·A on rows k+1.., columns k.. (w = β·vᵀA accumulated row by row,
+        // so that every pass runs along contiguous rows).
+        w[k..].fill(0.0);
+        for i in k + 1..n {
+            let vi = v[i];
+            for (wj, &aij) in w[k..].iter_mut().zip(&a[i * n + k..(i + 1) * n]) {
+                *wj += vi * aij;
+            }
+        }
+        for i in k + 1..n {
+            let vi = beta * v[i];
+            for (aij, &wj) in a[i * n + k..(i + 1) * n].iter_mut().zip(&w[k..]) {
+                *aij -= vi * wj;
             }
         }
         // A ← A·(I − βvvᵀ) on all rows, columns k+1..
@@ -350,5 +438,39 @@ mod tests {
         for (x, y) in e.iter().zip(&want) {
             assert!((x - y).norm() < 1e-12, "{x} vs {y}");
         }
+    }
+
+    #[test]
+    fn complex_solve_against_residual_and_pivoting() {
+        // A matrix whose (0,0) entry is zero needs pivoting; the solution is checked through
+        // the residual of the original system.
+        let n = 7;
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let a0: Vec<Complex64> = (0..n * n)
+            .map(|k| {
+                if k == 0 {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    Complex64::new(rnd(), rnd())
+                }
+            })
+            .collect();
+        let b0: Vec<Complex64> = (0..n).map(|_| Complex64::new(rnd(), rnd())).collect();
+        let mut x = b0.clone();
+        assert!(solve_complex(&a0, n, &mut x));
+        for r in 0..n {
+            let ax: Complex64 = (0..n).map(|c| a0[r * n + c] * x[c]).sum();
+            assert!((ax - b0[r]).norm() < 1e-12, "row {r}: {ax} vs {}", b0[r]);
+        }
+        // A singular matrix is reported, not solved.
+        let s = vec![Complex64::new(1.0, 1.0); 4];
+        let mut y = vec![Complex64::new(1.0, 0.0); 2];
+        assert!(!solve_complex(&s, 2, &mut y));
     }
 }

@@ -10,6 +10,7 @@ use crate::model::{Model, RangeError};
 use crate::solver::{SolveError, SolverSettings};
 use crate::stability::tracking::{self, Track};
 use crate::stability::{Crossing, Stability, StabilityError, StabilitySettings};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Everything that defines one frequency sweep besides the model.
@@ -308,8 +309,9 @@ fn analyse_run(
     sys: &mut Hbm,
     pts: &[Point],
     next: Option<&Point>,
-    st: &StabilitySettings,
+    cfg: &SweepConfig,
 ) -> Result<Run, StabilityError> {
+    let st = &cfg.stability;
     let mut run = Run {
         points: Vec::with_capacity(pts.len()),
         tracks: Vec::with_capacity(pts.len()),
@@ -383,13 +385,12 @@ fn event_value(
 /// Trace the frequency response of `model` (MODEL.md §4): start from the contact solution at
 /// Ω_min, continue through every fold to Ω_max, analyse every point, locate events.
 pub fn sweep(model: &Model, cfg: &SweepConfig) -> Result<FrequencyResponse, SweepError> {
-    let (mut sys, branch) = trace_branch(model, cfg)?;
-    analyse_branch(&mut sys, &branch, cfg)
+    let (mut sys, x) = start_solution(model, cfg)?;
+    sweep_from(&mut sys, &x, cfg.omega_min, 1.0, cfg)
 }
 
-/// The continuation part of [`sweep`] alone (no stability, no events besides folds): the
-/// system and the branch from the contact solution at Ω_min to Ω_max.
-pub fn trace_branch(model: &Model, cfg: &SweepConfig) -> Result<(Hbm, Branch), SweepError> {
+/// The system and the contact solution at Ω_min, the start of [`sweep`].
+fn start_solution(model: &Model, cfg: &SweepConfig) -> Result<(Hbm, Vec<f64>), SweepError> {
     model.validate()?;
     cfg.validate()?;
     let mut sys = Hbm::new(model, &cfg.form);
@@ -401,20 +402,41 @@ pub fn trace_branch(model: &Model, cfg: &SweepConfig) -> Result<(Hbm, Branch), S
             source: e,
         }
     })?;
-    let branch = continuation::trace(
-        &mut sys,
-        &x,
-        cfg.omega_min,
-        1.0,
+    Ok((sys, x))
+}
+
+/// The continuation part of [`sweep`] alone (no stability, no events besides folds): the
+/// system and the branch from the contact solution at Ω_min to Ω_max.
+pub fn trace_branch(model: &Model, cfg: &SweepConfig) -> Result<(Hbm, Branch), SweepError> {
+    let (mut sys, x) = start_solution(model, cfg)?;
+    let branch = trace_from(&mut sys, &x, cfg.omega_min, 1.0, cfg, |_| {})?;
+    Ok((sys, branch))
+}
+
+/// The branch through `x` at Ω = `omega` over the configured range; `observe` sees every point
+/// as it is traced.
+fn trace_from(
+    sys: &mut Hbm,
+    x: &[f64],
+    omega: f64,
+    direction: f64,
+    cfg: &SweepConfig,
+    observe: impl FnMut(&Point),
+) -> Result<Branch, SweepError> {
+    continuation::trace_observed(
+        sys,
+        x,
+        omega,
+        direction,
         (cfg.omega_min, cfg.omega_max),
         &cfg.continuation,
         &cfg.solver,
+        observe,
     )
     .map_err(|e| SweepError::Continuation {
-        model: model.describe(),
+        model: sys.model().describe(),
         source: e,
-    })?;
-    Ok((sys, branch))
+    })
 }
 
 /// Continue and analyse the branch through the solution `x` at Ω = `omega`, in the direction of
@@ -426,20 +448,12 @@ pub fn sweep_from(
     direction: f64,
     cfg: &SweepConfig,
 ) -> Result<FrequencyResponse, SweepError> {
-    let branch = continuation::trace(
-        sys,
-        x,
-        omega,
-        direction,
-        (cfg.omega_min, cfg.omega_max),
-        &cfg.continuation,
-        &cfg.solver,
-    )
-    .map_err(|e| SweepError::Continuation {
-        model: sys.model().describe(),
-        source: e,
-    })?;
-    analyse_branch(sys, &branch, cfg)
+    if cfg.parallel {
+        trace_and_analyse(sys, x, omega, direction, cfg)
+    } else {
+        let branch = trace_from(sys, x, omega, direction, cfg, |_| {})?;
+        analyse_branch(sys, &branch, cfg)
+    }
 }
 
 /// Analyse a traced branch: per-point quantities, located events, summaries.
@@ -448,32 +462,146 @@ pub fn analyse_branch(
     branch: &Branch,
     cfg: &SweepConfig,
 ) -> Result<FrequencyResponse, SweepError> {
-    use rayon::prelude::*;
     let st = cfg.stability;
     let pts = &branch.points;
-    // Runs of `anchor_every` points, each started by a dense anchor, are independent once the
+    // Runs of `run_length` points, each started by a dense anchor, are independent once the
     // branch is traced: in parallel, one system copy (with its FFT buffers) per worker. The run
     // boundaries are fixed, so the result does not depend on the scheduling.
-    let k = if st.track { st.anchor_every.max(1) } else { 1 };
+    let k = run_length(&st);
     let starts: Vec<usize> = (0..pts.len()).step_by(k).collect();
     let run_at = |s: &mut Hbm, i: usize| {
         let end = (i + k).min(pts.len());
-        analyse_run(s, &pts[i..end], pts.get(end), &st)
+        analyse_run(s, &pts[i..end], pts.get(end), cfg)
     };
-    let mut runs: Vec<Run> = if cfg.parallel {
-        starts
-            .par_iter()
-            .map_init(|| sys.clone(), |s, &i| run_at(s, i))
-            .collect::<Result<_, _>>()?
+    let runs = for_each_index(sys, &starts, cfg.parallel, run_at)?;
+    finish_branch(sys, branch, runs, Vec::new(), cfg)
+}
+
+/// `f` at every index, in parallel (one system copy per worker) or in order, results in the
+/// order of the indices.
+fn for_each_index<T: Send, E: Send>(
+    sys: &mut Hbm,
+    idx: &[usize],
+    parallel: bool,
+    f: impl Fn(&mut Hbm, usize) -> Result<T, E> + Sync + Send,
+) -> Result<Vec<T>, E> {
+    if parallel {
+        idx.par_iter()
+            .map_init(|| sys.clone(), |s, &i| f(s, i))
+            .collect()
     } else {
-        starts
-            .iter()
-            .map(|&i| run_at(sys, i))
-            .collect::<Result<_, _>>()?
-    };
+        idx.iter().map(|&i| f(sys, i)).collect()
+    }
+}
+
+/// Points per run of continued exponents (one when every point is computed densely).
+fn run_length(st: &StabilitySettings) -> usize {
+    if st.track {
+        st.anchor_every.max(1)
+    } else {
+        1
+    }
+}
+
+/// Trace the branch through `x` at Ω = `omega` and analyse it while it is traced: each run of
+/// [`run_length`] points (and the next point, for the check of its end) goes to a worker as
+/// soon as the continuation has produced it, so the analysis overlaps the continuation. The
+/// same runs as [`analyse_branch`], so the same result.
+fn trace_and_analyse(
+    sys: &mut Hbm,
+    x: &[f64],
+    omega: f64,
+    direction: f64,
+    cfg: &SweepConfig,
+) -> Result<FrequencyResponse, SweepError> {
+    let st = cfg.stability;
+    let k = run_length(&st);
+    let template = sys.clone();
+    let done: std::sync::Mutex<Vec<(usize, Result<Run, StabilityError>)>> = Default::default();
+    let located: std::sync::Mutex<Vec<(usize, Result<SegmentEvents, StabilityError>)>> =
+        Default::default();
+    let traced = rayon::scope(|sc| {
+        let mut pts: Vec<Point> = Vec::new();
+        let mut next = 0;
+        let spawn = |i: usize, run: Vec<Point>, last: Option<Point>| {
+            let mut s = template.clone();
+            let (done, located, template) = (&done, &located, &template);
+            sc.spawn(move |sc| {
+                let r = analyse_run(&mut s, &run, last.as_ref(), cfg);
+                // The run's segments that hold events, each a task of its own (locating a
+                // stability change takes many solutions).
+                if let Ok(run) = &r {
+                    for j in 1..run.points.len() {
+                        let (a, b) = (&run.points[j - 1], &run.points[j]);
+                        if events_to_locate(a, b, s.model().b).is_empty() {
+                            continue;
+                        }
+                        let (a, b, t) = (a.clone(), b.clone(), run.tracks[j - 1].clone());
+                        let mut s = template.clone();
+                        sc.spawn(move |_| {
+                            let e = events_between(&mut s, &a, &b, &t, cfg);
+                            if let Ok(mut d) = located.lock() {
+                                d.push((i + j - 1, e));
+                            }
+                        });
+                    }
+                }
+                if let Ok(mut d) = done.lock() {
+                    d.push((i, r));
+                }
+            });
+        };
+        let branch = trace_from(sys, x, omega, direction, cfg, |p| {
+            pts.push(p.clone());
+            if pts.len() > next + k {
+                spawn(next, pts[next..next + k].to_vec(), Some(p.clone()));
+                next += k;
+            }
+        });
+        if branch.is_ok() {
+            while next < pts.len() {
+                let end = (next + k).min(pts.len());
+                spawn(next, pts[next..end].to_vec(), pts.get(end).cloned());
+                next = end;
+            }
+        }
+        branch
+    });
+    let branch = traced?;
+    let mut done = done.into_inner().unwrap_or_default();
+    done.sort_by_key(|(i, _)| *i);
+    let runs = done
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect::<Result<Vec<Run>, _>>()?;
+    let mut events = Vec::new();
+    for (k, e) in located.into_inner().unwrap_or_default() {
+        events.push((k, e?));
+    }
+    finish_branch(sys, &branch, runs, events, cfg)
+}
+
+/// Checks the runs, then locates the events and summarises the branch.
+fn finish_branch(
+    sys: &mut Hbm,
+    branch: &Branch,
+    mut runs: Vec<Run>,
+    events: Vec<(usize, SegmentEvents)>,
+    cfg: &SweepConfig,
+) -> Result<FrequencyResponse, SweepError> {
+    let st = cfg.stability;
+    let pts = &branch.points;
+    let k = run_length(&st);
+    let starts: Vec<usize> = (0..pts.len()).step_by(k).collect();
     // Check every run that ends on continued exponents against the dense computation at the
     // next anchor (or at its own last point); redo a run that disagrees densely.
     let mut redone = 0;
+    let mut located: Vec<Option<SegmentEvents>> = vec![None; pts.len().saturating_sub(1)];
+    for (k, e) in events {
+        if let Some(l) = located.get_mut(k) {
+            *l = Some(e);
+        }
+    }
     for r in 0..runs.len() {
         if !runs[r].last_continued {
             continue;
@@ -491,73 +619,47 @@ pub fn analyse_branch(
             redone += 1;
             let i = starts[r];
             let end = (i + k).min(pts.len());
-            let dense = StabilitySettings { track: false, ..st };
+            let dense = SweepConfig {
+                stability: StabilitySettings { track: false, ..st },
+                ..cfg.clone()
+            };
             runs[r] = analyse_run(sys, &pts[i..end], None, &dense)?;
+            // Its events are located again on the new exponents.
+            for l in located.iter_mut().take(end.saturating_sub(1)).skip(i) {
+                *l = None;
+            }
         }
     }
     let continued = runs.iter().map(|r| r.continued).sum();
-    let (base, tracks): (Vec<SweepPoint>, Vec<Track>) = runs
-        .into_iter()
-        .flat_map(|r| r.points.into_iter().zip(r.tracks))
-        .unzip();
-    // Locate grazing points and non-fold stability changes between consecutive points; an event
-    // whose location fails is counted (the state change then falls between the two points).
+    let mut base = Vec::with_capacity(pts.len());
+    let mut tracks = Vec::with_capacity(pts.len());
+    for r in runs {
+        base.extend(r.points);
+        tracks.extend(r.tracks);
+    }
+    // Locate grazing points and non-fold stability changes between consecutive points (each
+    // segment independently, so in parallel); an event whose location fails is counted (the
+    // state change then falls between the two points).
+    // Segments located while the branch was traced are done; the others (all, when the
+    // branch was traced first) remain.
+    let b = sys.model().b;
+    let seg = |s: &mut Hbm, k: usize| events_between(s, &base[k], &base[k + 1], &tracks[k], cfg);
+    let between: Vec<usize> = (0..located.len())
+        .filter(|&k| located[k].is_none())
+        .filter(|&k| !events_to_locate(&base[k], &base[k + 1], b).is_empty())
+        .collect();
+    let found = for_each_index(sys, &between, cfg.parallel, seg)?;
+    for (&k, f) in between.iter().zip(found) {
+        located[k] = Some(f);
+    }
     let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
     let mut unlocated = 0;
-    for (k, a) in base.iter().enumerate() {
-        points.push(a.clone());
-        let Some(b) = base.get(k + 1) else { break };
-        let mut found: Vec<SweepPoint> = Vec::new();
-        let b_ = sys.model().b;
-        for ev in [
-            Event::Separation,
-            Event::BackContact,
-            Event::DriveContactLoss,
-        ] {
-            let ga = graze_value(ev, a.lambda_min, a.lambda_max, b_);
-            let gb = graze_value(ev, b.lambda_min, b.lambda_max, b_);
-            if ga * gb < 0.0 {
-                match continuation::locate_event(
-                    sys,
-                    &a.point,
-                    &b.point,
-                    |s, q| event_value(s, q, ev, &st, None),
-                    &cfg.solver,
-                    cfg.continuation.locate_tol,
-                ) {
-                    Some(p) => {
-                        let (t, _) = stability_near(sys, &p, &st, Some(&tracks[k]))?;
-                        let mut sp = point_of(sys, &p, t.stability);
-                        sp.event = Some(ev);
-                        found.push(sp);
-                    }
-                    None => unlocated += 1,
-                }
-            }
+    for (k, a) in base.into_iter().enumerate() {
+        points.push(a);
+        if let Some(Some((found, missed))) = located.get(k) {
+            points.extend(found.iter().cloned());
+            unlocated += missed;
         }
-        let fold_adjacent = a.point.kind == PointKind::Fold || b.point.kind == PointKind::Fold;
-        if !fold_adjacent && a.stability.stable != b.stability.stable {
-            let probe = Event::Bifurcation(Crossing::Fold);
-            match continuation::locate_event(
-                sys,
-                &a.point,
-                &b.point,
-                |s, q| event_value(s, q, probe, &st, Some(&tracks[k])),
-                &cfg.solver,
-                cfg.continuation.locate_tol,
-            ) {
-                Some(p) => {
-                    let (t, _) = stability_near(sys, &p, &st, Some(&tracks[k]))?;
-                    let mut sp = point_of(sys, &p, t.stability);
-                    sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
-                    sp.stable = false;
-                    found.push(sp);
-                }
-                None => unlocated += 1,
-            }
-        }
-        found.sort_by(|x, y| x.point.s.total_cmp(&y.point.s));
-        points.extend(found);
     }
     let b = sys.model().b;
     let mut r = summarise(points, branch, b);
@@ -565,6 +667,73 @@ pub fn analyse_branch(
     r.stats.hill_continued = continued;
     r.stats.hill_runs_redone = redone;
     Ok(r)
+}
+
+/// The events to locate on the segment between consecutive points `a` and `b`: the grazing
+/// conditions that change sign, and a change of stability away from folds (a fold is a branch
+/// point already).
+fn events_to_locate(a: &SweepPoint, b: &SweepPoint, backlash: f64) -> Vec<Event> {
+    let mut out: Vec<Event> = [
+        Event::Separation,
+        Event::BackContact,
+        Event::DriveContactLoss,
+    ]
+    .into_iter()
+    .filter(|&ev| {
+        let ga = graze_value(ev, a.lambda_min, a.lambda_max, backlash);
+        let gb = graze_value(ev, b.lambda_min, b.lambda_max, backlash);
+        ga * gb < 0.0
+    })
+    .collect();
+    let fold_adjacent = a.point.kind == PointKind::Fold || b.point.kind == PointKind::Fold;
+    if !fold_adjacent && a.stability.stable != b.stability.stable {
+        out.push(Event::Bifurcation(Crossing::Fold));
+    }
+    out
+}
+
+/// Events located on one segment, and how many failed to be located.
+type SegmentEvents = (Vec<SweepPoint>, usize);
+
+/// The events located on the branch segment between consecutive points `a` and `b` (`near`:
+/// the exponents at `a`), in branch order, and how many failed to be located.
+fn events_between(
+    sys: &mut Hbm,
+    a: &SweepPoint,
+    b: &SweepPoint,
+    near: &Track,
+    cfg: &SweepConfig,
+) -> Result<SegmentEvents, StabilityError> {
+    let st = cfg.stability;
+    let mut found: Vec<SweepPoint> = Vec::new();
+    let mut unlocated = 0;
+    for ev in events_to_locate(a, b, sys.model().b) {
+        // Stability changes are located on the exponents continued from a.
+        let stability_change = matches!(ev, Event::Bifurcation(_));
+        let located = continuation::locate_event(
+            sys,
+            &a.point,
+            &b.point,
+            |s, q| event_value(s, q, ev, &st, stability_change.then_some(near)),
+            &cfg.solver,
+            cfg.continuation.locate_tol,
+        );
+        let Some(p) = located else {
+            unlocated += 1;
+            continue;
+        };
+        let (t, _) = stability_near(sys, &p, &st, Some(near))?;
+        let mut sp = point_of(sys, &p, t.stability);
+        if stability_change {
+            sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
+            sp.stable = false;
+        } else {
+            sp.event = Some(ev);
+        }
+        found.push(sp);
+    }
+    found.sort_by(|x, y| x.point.s.total_cmp(&y.point.s));
+    Ok((found, unlocated))
 }
 
 /// Whether the branch segment (a, b) is a stable piece of the branch: located events are

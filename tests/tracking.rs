@@ -5,6 +5,7 @@
 
 mod common;
 use gearopt::hbm::{Form, Hbm};
+use gearopt::model::Model;
 use gearopt::stability::tracking::{same_exponents, Characteristic};
 use gearopt::stability::{hill, StabilitySettings};
 use gearopt::sweep::{sweep, SweepConfig};
@@ -109,15 +110,22 @@ fn selected_hill_exponents_are_roots_of_the_characteristic_matrix() {
     assert!(checked >= 60, "only {checked} exponents confirmed");
 }
 
-/// Compares at every regular point; returns how many of them had continued exponents.
+/// Compares at every regular point of paper.toml's sweep; returns how many of them had
+/// continued exponents.
 fn compare_with_dense(form: Form) -> usize {
     let p = common::paper();
     let mut cfg: SweepConfig = p.sweep.clone();
     cfg.form = form;
+    compare_sweeps(&p.model, cfg)
+}
+
+/// The sweep with continued exponents against the dense one, at every regular point.
+fn compare_sweeps(model: &Model, mut cfg: SweepConfig) -> usize {
+    let form = cfg.form;
     cfg.stability.track = true;
-    let fast = sweep(&p.model, &cfg).unwrap();
+    let fast = sweep(model, &cfg).unwrap();
     cfg.stability.track = false;
-    let dense = sweep(&p.model, &cfg).unwrap();
+    let dense = sweep(model, &cfg).unwrap();
     assert_eq!(fast.points.len(), dense.points.len());
     let mut continued = 0;
     let mut inconsistent = 0;
@@ -165,7 +173,39 @@ fn continued_exponents_equal_the_dense_ones_aft9() {
     let mut cfg = p.sweep.clone();
     cfg.form = aft(9);
     let n = sweep(&p.model, &cfg).unwrap().points.len();
-    assert!(continued * 10 >= n * 8, "{continued} of {n}");
+    assert!(continued * 10 >= n * 9, "{continued} of {n}");
+}
+
+/// The pyHarm comparison model at H = 5 (tests/aft.rs): near Ω ≈ 0.684 a complex pair reaches
+/// the band edge and splits into two real negative multipliers between two branch points,
+/// the case where a root arriving at the edge alone would leave its partner out.
+#[test]
+fn continued_exponents_equal_the_dense_ones_through_band_edge_splits() {
+    let model = Model {
+        alpha: 0.0,
+        mu1: 0.25,
+        mu2: 0.25,
+        ..Model::default()
+    };
+    let cfg = SweepConfig {
+        form: Form::Aft {
+            harmonics: 5,
+            samples: 256,
+        },
+        ..SweepConfig::default()
+    };
+    compare_sweeps(&model, cfg);
+}
+
+/// A Hill matrix of fewer harmonics than the solution (`stability.hill_harmonics`), whose
+/// poorer copies put band-edge roots further from the edge.
+#[test]
+fn continued_exponents_equal_the_dense_ones_with_a_truncated_hill_matrix() {
+    let p = common::paper();
+    let mut cfg = p.sweep.clone();
+    cfg.form = aft(9);
+    cfg.stability.hill_harmonics = Some(4);
+    compare_sweeps(&p.model, cfg);
 }
 
 #[test]

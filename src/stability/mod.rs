@@ -202,6 +202,23 @@ pub fn hill(
     dp: &DMatrix<f64>,
     settings: &StabilitySettings,
 ) -> Result<Stability, StabilityError> {
+    let mut eig = hill_eigenvalues(s, omega, dp)?;
+    let sel = select(&mut eig, omega, 2 * s.dofs(), settings);
+    Ok(Stability::new(
+        s,
+        sel.exponents,
+        sel.consistent,
+        Some(sel.skipped),
+    ))
+}
+
+/// All eigenvalues of Hill's companion matrix (MODEL.md §5), in no particular order; closed
+/// under conjugation.
+pub(crate) fn hill_eigenvalues(
+    s: &Structure,
+    omega: f64,
+    dp: &DMatrix<f64>,
+) -> Result<Vec<Complex64>, StabilityError> {
     let nh = dp.nrows();
     let h = basis::harmonics_of(nh);
     let dofs = s.dofs();
@@ -244,20 +261,46 @@ pub fn hill(
             a[is * m + ic] += w;
         }
     }
-    let mut eig = eigenvalues(&mut a, m).map_err(|_| StabilityError { omega, size: m })?;
+    eigenvalues(&mut a, m).map_err(|_| StabilityError { omega, size: m })
+}
+
+/// The outcome of the selection rule (module documentation).
+pub(crate) struct Selection {
+    /// The selected exponents, in the reporting order.
+    pub exponents: Vec<Complex64>,
+    pub consistent: bool,
+    /// Eigenvalues skipped as copies.
+    pub skipped: usize,
+    /// The largest |Im s| among the eigenvalues the rule examined (infinite when fewer than
+    /// `want` exponents were found): the rule's result depends on no eigenvalue beyond it,
+    /// except through the band-edge window.
+    pub reach: f64,
+}
+
+/// The exponent selection of the module documentation, applied to all eigenvalues `eig`
+/// (reordered by |Im s|, then by real part, largest first); `want` = 2n exponents. The one
+/// place of the rule: the dense computation and the continued exponents
+/// ([`tracking`]) both use it.
+pub(crate) fn select(
+    eig: &mut [Complex64],
+    omega: f64,
+    want: usize,
+    settings: &StabilitySettings,
+) -> Selection {
     eig.sort_by(|x, y| {
         x.im.abs()
             .total_cmp(&y.im.abs())
             .then(y.re.total_cmp(&x.re))
     });
-    let want = 2 * dofs;
-    let real_type = real_multiplier_pairs(&eig, omega, settings);
+    let real_type = real_multiplier_pairs(eig, omega, settings);
     let mut selected: Vec<Complex64> = Vec::with_capacity(want);
     let mut skipped = 0;
-    for &z in &eig {
+    let mut reach = f64::INFINITY;
+    for &z in eig.iter() {
         if selected.len() == want {
             break;
         }
+        reach = z.im.abs();
         // The lower member of a band-edge pair that stands for one real negative multiplier.
         let edge_twin = z.im < 0.0
             && real_type
@@ -284,8 +327,16 @@ pub fn hill(
                         || same_multiplier(q, zc, omega, settings.copy_tol)
                 })
         });
+    if selected.len() < want {
+        reach = f64::INFINITY;
+    }
     tracking::sort_exponents(&mut selected);
-    Ok(Stability::new(s, selected, consistent, Some(skipped)))
+    Selection {
+        exponents: selected,
+        consistent,
+        skipped,
+        reach,
+    }
 }
 
 impl Stability {

@@ -13,36 +13,53 @@
 //! a normalisation (one (2H+2)-square complex LU per iteration instead of a dense eigenvalue
 //! computation of order 2·n·(2H+1)).
 //!
-//! # When a continued set stands for the dense selection
-//! The continued exponents equal what [`super::hill`] would select only while each is the
-//! unique, well-separated representative of its Floquet multiplier. A set is *admissible* when
-//! - it came from a consistent dense selection;
-//! - every member is a complex exponent with `0 < Im s < Ω/2` whose conjugate is also selected
-//!   (a *pair*), or a real exponent, or an upper band-edge exponent that the band-edge rule counts
-//!   once (a real negative multiplier, with an edge partner of different real part);
-//! - the multipliers are separated: `|T·(s_i − s_j) − 2πim| ≥ sep_min` for all distinct
-//!   multipliers (conjugates of pairs included), so no coalescence (a complex pair meeting on
-//!   the real axis or at the band edge, where it splits into two real multipliers) is near;
-//! - every pair lies outside the band-edge window `||Im s| − Ω/2| ≤ edge_tol·Ω`, where the dense
-//!   rule may count a pair as two real negative multipliers.
+//! # What is continued, and when it stands for the dense selection
+//! Not the selected exponents alone but every Hill eigenvalue the selection rule of
+//! [`super::hill`] can examine: those of the *extended strip* `|Im s| ≤ (½ + edge_tol)·Ω`
+//! (stored as the roots with `Im s ≥ 0`; conjugates are implied), continued from a dense start.
+//! The one selection function ([`super::select`]) is then applied to this set, so the result is
+//! the dense result whenever the set is complete. Completeness is kept by
+//! - *mirrors*: an eigenvalue can enter the extended strip only at its top, as the mirror
+//!   `conj(s) + iΩ` of a root s approaching the band edge (a copy of its conjugate); every root
+//!   with `Im s ≥ (½ − 3/2·edge_tol)·Ω` has its mirror found by Newton's method from that point,
+//!   and roots beyond `(½ + 3/2·edge_tol)·Ω` are dropped (their mirrors stand for them);
+//! - *band-edge roots*: a real negative multiplier is a root that is its own mirror. Such roots
+//!   appear and disappear two at a time, where a root and its mirror meet at the edge; a root
+//!   that reaches the edge alone (its mirror not yet in the set: a pair that split between two
+//!   points) is not accepted;
+//! - *clusters*: roots (and conjugates) closer than `CLUSTER/T` — a pair meeting on the real axis
+//!   or at the band edge and splitting into two real multipliers, or the reverse — are solved
+//!   together by the Aberth–Ehrlich iteration on `det T`, which separates close roots where
+//!   Newton's method for one root cannot; a root that Newton's method does not find alone is
+//!   retried in a cluster with its nearest neighbour;
+//! - the result: all eigenvalues distinct, the selection consistent, and complete before it
+//!   reaches beyond the extended strip (at low Ω, where the selection needs copies far outside
+//!   the strip, every point is dense).
 //!
-//! A step is accepted when Newton converges for every member and the new set is admissible: a
-//! root that jumped to a neighbour's exponent duplicates a multiplier, and one that jumped to a
-//! copy leaves the strip, so both are rejected by the same test. Otherwise the caller falls back
-//! to the dense computation, which is also run at anchor points and whose agreement with the
-//! continued set is checked there ([`same_exponents`]).
+//! Otherwise the caller falls back to the dense computation, which also starts every run of
+//! points and is compared with the continued set at the end of each run ([`same_exponents`]).
 
 use super::{conj_tol, StabilitySettings};
-use super::{hill, Stability, StabilityError};
+use super::{hill_eigenvalues, select, Stability, StabilityError};
 use crate::hbm::basis;
+use crate::linalg::{solve_complex, solve_complex_many};
 use crate::model::Structure;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
-/// Smallest separation of distinct Floquet multipliers, in units of `T·Δs` (radians of the
-/// multiplier's angle when the moduli are equal), for a continued set to be admissible.
-pub const SEP_MIN: f64 = 0.01;
+/// How far (in units of `T·Δs`) the mirror root `conj(s) + iΩ` of a root `s` may lie from that
+/// point: the accuracy of the copies in the truncated Hill problem.
+const MIRROR_TOL: f64 = 0.1;
+
+/// Eigenvalues closer than this (in units of `T·Δs`) are solved together as a cluster.
+const CLUSTER: f64 = 0.05;
+
+/// Eigenvalues closer than this (in units of `T·Δs`) are not resolved as two.
+const DISTINCT: f64 = 1e-6;
+
+/// Iterations allowed for a cluster.
+const MAX_ABERTH: usize = 12;
 
 /// Newton iterations allowed for one root.
 const MAX_NEWTON: usize = 8;
@@ -56,7 +73,7 @@ pub struct Characteristic<'a> {
 
 impl<'a> Characteristic<'a> {
     /// For the structure, Ω and the mesh-force Jacobian `∂P/∂λ` (real Fourier basis) of the
-    /// solution; the same inputs as [`hill`].
+    /// solution; the same inputs as [`hill`](super::hill).
     pub fn new(structure: &'a Structure, omega: f64, dp: &'a DMatrix<f64>) -> Self {
         Characteristic {
             structure,
@@ -139,21 +156,31 @@ impl<'a> Characteristic<'a> {
         let mut s = s0;
         let mut t = DMatrix::zeros(n, n);
         let mut dt = DMatrix::zeros(n, n);
-        let mut m = DMatrix::<Complex64>::zeros(n + 1, n + 1);
-        let mut rhs = DVector::<Complex64>::zeros(n + 1);
+        let zero = Complex64::new(0.0, 0.0);
+        // The bordered matrix, row-major, and the right-hand side (overwritten by the step).
+        let w = n + 1;
+        let mut m = vec![zero; w * w];
+        let mut step = vec![zero; w];
+        let mut last = 0.0;
         for _ in 0..MAX_NEWTON {
             self.eval(s, &mut t, &mut dt);
-            let tv = &t * &v;
-            let dtv = &dt * &v;
-            m.view_mut((0, 0), (n, n)).copy_from(&t);
             for r in 0..n {
-                m[(r, n)] = dtv[r];
-                m[(n, r)] = u[r].conj();
-                rhs[r] = -tv[r];
+                let (mut tv, mut dtv) = (zero, zero);
+                for c in 0..n {
+                    let a = t[(r, c)];
+                    m[r * w + c] = a;
+                    tv += a * v[c];
+                    dtv += dt[(r, c)] * v[c];
+                }
+                m[r * w + n] = dtv;
+                m[n * w + r] = u[r].conj();
+                step[r] = -tv;
             }
-            m[(n, n)] = Complex64::new(0.0, 0.0);
-            rhs[n] = Complex64::new(1.0, 0.0) - u.dotc(&v);
-            let step = m.clone().lu().solve(&rhs)?;
+            m[n * w + n] = zero;
+            step[n] = Complex64::new(1.0, 0.0) - u.dotc(&v);
+            if !solve_complex(&m, w, &mut step) {
+                return None;
+            }
             for r in 0..n {
                 v[r] += step[r];
             }
@@ -162,9 +189,16 @@ impl<'a> Characteristic<'a> {
                 return None;
             }
             // Quadratic convergence: after a step of 1e-9 the error is of order 1e-18/gap.
-            if step[n].norm() <= 1e-9 * (1.0 + s.norm()) {
+            // Earlier, two steps δ₁, δ₂ in the quadratic regime estimate the constant
+            // K = |δ₂|/|δ₁|², so the error left after δ₂ is K·|δ₂|² = |δ₂|³/|δ₁|².
+            let d = step[n].norm();
+            let scale = 1.0 + s.norm();
+            let quadratic_done =
+                last > 0.0 && d <= 0.1 * last && d * d * d <= 1e-12 * scale * last * last;
+            if d <= 1e-9 * scale || quadratic_done {
                 return Some((s, v));
             }
+            last = d;
         }
         None
     }
@@ -189,34 +223,69 @@ impl<'a> Characteristic<'a> {
         }
         Some(v)
     }
+
+    /// The logarithmic derivative `(det T)'/det T = tr(T⁻¹·T')` at s, for the cluster
+    /// iteration ([`aberth`]); `None` where T is singular to working precision.
+    fn log_derivative(&self, s: Complex64) -> Option<Complex64> {
+        let n = self.order();
+        let mut t = DMatrix::zeros(n, n);
+        let mut dt = DMatrix::zeros(n, n);
+        self.eval(s, &mut t, &mut dt);
+        let a: Vec<Complex64> = (0..n * n).map(|k| t[(k / n, k % n)]).collect();
+        let mut x: Vec<Complex64> = (0..n * n).map(|k| dt[(k / n, k % n)]).collect();
+        solve_complex_many(&a, n, &mut x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
+    }
 }
 
-/// What a continued exponent stands for in the selection of [`hill`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Role {
-    /// `0 < Im s < Ω/2`, its conjugate also selected (two exponents).
-    Pair,
-    /// A real exponent (one).
-    Real,
-    /// An upper band-edge exponent of a real negative multiplier (one).
-    Edge,
-}
-
+/// One continued root of `det T(s) = 0` in the closed upper half plane (a real root has
+/// `Im s = 0` exactly; the conjugate of a complex root is implied).
 #[derive(Clone, Debug)]
-struct Member {
+struct Root {
     s: Complex64,
-    v: DVector<Complex64>,
-    role: Role,
+    /// The null vector of `T(s)` (`None` for roots found as part of a cluster, where it is
+    /// ill-determined; it is computed when the root is next continued on its own).
+    v: Option<DVector<Complex64>>,
     /// The root at the previous point of the continuation, for the linear predictor.
     before: Option<Complex64>,
+    /// A band-edge root that is its own mirror `conj(s) + iΩ` (a real negative multiplier).
+    /// Established by the dense computation or by a cluster solve at a coalescence, never by
+    /// a root arriving at the edge alone: a pair that splits into two such roots between two
+    /// points would otherwise leave one of them out of the set.
+    edge: bool,
+}
+
+/// On the band edge: the mirror point `conj(s) + iΩ` is closer than `CLUSTER/T`, so a distinct
+/// mirror root would be solved together with s.
+fn on_edge(s: Complex64, omega: f64) -> bool {
+    (omega - 2.0 * s.im).abs() * 2.0 * PI / omega < CLUSTER
+}
+
+/// The roots among `roots` that are their own mirrors: on the edge, with no other root at
+/// the mirror point.
+fn own_mirrors(roots: &[Complex64], omega: f64) -> Vec<bool> {
+    let t = 2.0 * PI / omega;
+    let w = Complex64::new(0.0, omega);
+    roots
+        .iter()
+        .enumerate()
+        .map(|(k, &z)| {
+            on_edge(z, omega)
+                && !roots
+                    .iter()
+                    .enumerate()
+                    .any(|(j, &q)| j != k && (q - (z.conj() + w)).norm() * t <= MIRROR_TOL)
+        })
+        .collect()
 }
 
 /// The exponents of one point together with what is needed to continue them.
 #[derive(Clone, Debug)]
 pub struct Track {
     pub stability: Stability,
-    /// Empty when the set is not admissible (the next point is then computed densely).
-    members: Vec<Member>,
+    /// Every Hill eigenvalue with `0 ≤ Im s ≤ (½ + 3/2·edge_tol)·Ω` (the upper half of the
+    /// extended strip, with a margin), continued; empty when the exponents cannot be continued
+    /// from this point (the next point is then computed densely).
+    roots: Vec<Root>,
     /// Position on the branch (arc length) and of the previous point of the continuation.
     at: f64,
     before: Option<f64>,
@@ -225,69 +294,64 @@ pub struct Track {
 impl Track {
     /// Whether the exponents can be continued from this point.
     pub fn continuable(&self) -> bool {
-        !self.members.is_empty()
+        !self.roots.is_empty()
     }
 }
 
-/// `T·(a − b)` with its imaginary part wrapped to (−π, π]: zero for copies of one multiplier.
-fn log_multiplier_distance(a: Complex64, b: Complex64, omega: f64) -> f64 {
-    let t = 2.0 * PI / omega;
-    let d = (a - b) * t;
-    let im = d.im - 2.0 * PI * (d.im / (2.0 * PI)).round();
-    d.re.hypot(im)
+/// The extended strip `|Im s| ≤ (½ + edge_tol)·Ω`: it holds the band-edge window, and a
+/// selection whose `reach` stays inside it depends on no other eigenvalue.
+fn strip_limit(omega: f64, st: &StabilitySettings) -> f64 {
+    (0.5 + st.edge_tol) * omega
 }
 
-/// Separation of every member's multiplier from the others (conjugates of pairs included).
-fn separations(members: &[Member], omega: f64) -> Vec<f64> {
-    members
-        .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            let mut d = f64::INFINITY;
-            for (j, q) in members.iter().enumerate() {
-                if j != k {
-                    d = d.min(log_multiplier_distance(m.s, q.s, omega));
-                }
-                if q.role == Role::Pair {
-                    d = d.min(log_multiplier_distance(m.s, q.s.conj(), omega));
-                }
-            }
-            d
-        })
-        .collect()
+/// Roots above this keep their mirror `conj(s) + iΩ` in the set (the mirror is then inside the
+/// extended strip, with a margin of half the window so that it is not re-found every step).
+fn mirror_from(omega: f64, st: &StabilitySettings) -> f64 {
+    (0.5 - 1.5 * st.edge_tol) * omega
 }
 
-/// Whether the members stand for the dense selection (see the module documentation).
-fn admissible(members: &[Member], omega: f64, st: &StabilitySettings) -> bool {
-    let t = 2.0 * PI / omega;
-    let roles_ok = members.iter().enumerate().all(|(k, m)| match m.role {
-        // Inside the band-edge window the dense rule may count a pair as two real negative
-        // multipliers (with a neighbouring copy): leave that window to it.
-        Role::Pair => m.s.im > 0.0 && m.s.im < 0.5 * omega * (1.0 - 2.0 * st.edge_tol),
-        Role::Real => m.s.im == 0.0,
-        Role::Edge => {
-            m.s.im > 0.0
-                && (m.s.im - 0.5 * omega).abs() <= st.edge_tol * omega
-                && members.iter().enumerate().any(|(j, q)| {
-                    j != k && q.role == Role::Edge && ((q.s.re - m.s.re) * t).abs() > st.copy_tol
-                })
-        }
-    });
-    roles_ok && separations(members, omega).iter().all(|&d| d >= SEP_MIN)
+/// Roots above this are dropped (their mirrors stand for them).
+fn drop_above(omega: f64, st: &StabilitySettings) -> f64 {
+    (0.5 + 1.5 * st.edge_tol) * omega
 }
 
-/// The exponents of the selection, conjugates of pairs restored, in the order of [`hill`]
-/// (by |Im s|, then by real part, largest first; upper member first).
-fn exponents_of(members: &[Member]) -> Vec<Complex64> {
-    let mut out = Vec::with_capacity(2 * members.len());
-    for m in members {
-        out.push(m.s);
-        if m.role == Role::Pair {
-            out.push(m.s.conj());
+/// The roots with the conjugates of the complex ones: the Hill eigenvalues of the strip.
+fn eigenvalues_of(roots: &[Root]) -> Vec<Complex64> {
+    let mut out = Vec::with_capacity(2 * roots.len());
+    for r in roots {
+        out.push(r.s);
+        if r.s.im != 0.0 {
+            out.push(r.s.conj());
         }
     }
-    sort_exponents(&mut out);
     out
+}
+
+/// No two eigenvalues closer than `DISTINCT/T`: two continued roots that converged to one
+/// eigenvalue (or onto a double root, where neither method resolves them) are not two.
+fn distinct(eig: &[Complex64], omega: f64) -> bool {
+    let t = 2.0 * PI / omega;
+    eig.iter()
+        .enumerate()
+        .all(|(k, &a)| eig[k + 1..].iter().all(|&b| (a - b).norm() * t >= DISTINCT))
+}
+
+/// The selection rule of [`hill`](super::hill) on the continued eigenvalues, if its result
+/// cannot depend on an eigenvalue outside the set: distinct, consistent, and complete inside
+/// the extended strip.
+fn selection_of(
+    s: &Structure,
+    roots: &[Root],
+    omega: f64,
+    st: &StabilitySettings,
+) -> Option<Stability> {
+    let mut eig = eigenvalues_of(roots);
+    if !distinct(&eig, omega) {
+        return None;
+    }
+    let sel = select(&mut eig, omega, 2 * s.dofs(), st);
+    (sel.consistent && sel.reach <= strip_limit(omega, st))
+        .then(|| Stability::new(s, sel.exponents, true, None))
 }
 
 /// The order used for reporting exponents.
@@ -300,10 +364,10 @@ pub(super) fn sort_exponents(z: &mut [Complex64]) {
     });
 }
 
-/// Dense Hill computation ([`hill`]) at one point, prepared for continuation; `at` is the
-/// point's position on the branch (arc length), used by the predictor of [`step`], and
-/// `previous` the neighbouring point's exponents, if known, which give the predictor its
-/// first slope.
+/// Dense Hill computation ([`hill`](super::hill)) at one point, prepared for continuation;
+/// `at` is the point's position on the branch (arc length), used by the predictor of
+/// [`step`], and `previous` the neighbouring point's exponents, if known, which give the
+/// predictor its first slope.
 pub fn start(
     s: &Structure,
     at: f64,
@@ -312,94 +376,309 @@ pub fn start(
     st: &StabilitySettings,
     previous: Option<&Track>,
 ) -> Result<Track, StabilityError> {
-    let stability = hill(s, omega, dp, st)?;
-    let mut members = if stability.consistent {
-        members_of(&stability, s, omega, dp, st).unwrap_or_default()
+    let mut eig = hill_eigenvalues(s, omega, dp)?;
+    let sel = select(&mut eig, omega, 2 * s.dofs(), st);
+    let stability = Stability::new(s, sel.exponents, sel.consistent, Some(sel.skipped));
+    let mut roots = if sel.consistent && sel.reach <= strip_limit(omega, st) {
+        roots_of(&eig, &stability, s, omega, dp, st).unwrap_or_default()
     } else {
         Vec::new()
     };
-    let before = previous.map(|p| p.at);
     if let Some(p) = previous {
-        // The previous root of each exponent: the nearest multiplier among the previous
-        // exponents, taken on the copy nearest to the new root. Only the predictor uses it; a
-        // wrong guess costs a rejected step, never a wrong result.
-        for m in &mut members {
-            m.before = p
-                .stability
-                .exponents
+        // The previous root of each root: the nearest previous eigenvalue, if it is close. Only
+        // the predictor uses it; a wrong guess costs a rejected step, never a wrong result.
+        let t = 2.0 * PI / omega;
+        let prev = eigenvalues_of(&p.roots);
+        for r in &mut roots {
+            r.before = prev
                 .iter()
-                .map(|&q| (log_multiplier_distance(m.s, q, omega), q))
+                .map(|&q| ((q - r.s).norm(), q))
                 .min_by(|x, y| x.0.total_cmp(&y.0))
-                .map(|(_, q)| {
-                    let shift = ((m.s.im - q.im) / omega).round() * omega;
-                    q + Complex64::new(0.0, shift)
-                });
+                .filter(|(d, _)| d * t <= 1.0)
+                .map(|(_, q)| q);
         }
     }
     Ok(Track {
         stability,
-        members,
+        roots,
         at,
-        before,
+        before: previous.map(|p| p.at),
     })
 }
 
-/// The members for a dense selection, each root confirmed on `T(s)` and given its vector;
-/// `None` when the set is not admissible.
-fn members_of(
-    stab: &Stability,
+/// The dense eigenvalues of the upper half of the extended strip (with its margin), each
+/// confirmed as a root of `T(s)`; `None` unless the selection rule on them reproduces the
+/// dense selection.
+fn roots_of(
+    eig: &[Complex64],
+    dense: &Stability,
     s: &Structure,
     omega: f64,
     dp: &DMatrix<f64>,
     st: &StabilitySettings,
-) -> Option<Vec<Member>> {
-    let ex = &stab.exponents;
+) -> Option<Vec<Root>> {
     let ch = Characteristic::new(s, omega, dp);
-    let mut members = Vec::new();
-    for &z in ex {
-        let has_conj = ex
-            .iter()
-            .any(|&q| q != z && (q - z.conj()).norm() <= conj_tol(z));
-        let role = if z.im.abs() <= conj_tol(z) {
-            Role::Real
-        } else if z.im < 0.0 {
-            // Lower members of pairs are restored by conjugation; a lone lower member is not
-            // a configuration the continuation handles.
-            if has_conj {
+    let guesses: Vec<Guess> = eig
+        .iter()
+        .filter_map(|&z| {
+            let real = z.im.abs() <= conj_tol(z);
+            let keep = (z.im >= 0.0 || real) && z.im <= drop_above(omega, st);
+            keep.then(|| {
+                let z = if real { Complex64::new(z.re, 0.0) } else { z };
+                Guess {
+                    s: z,
+                    back: z,
+                    v: None,
+                    edge: false,
+                }
+            })
+        })
+        .collect();
+    let mut roots = solve_roots(&ch, &guesses, omega)?;
+    let s_all: Vec<Complex64> = roots.iter().map(|r| r.s).collect();
+    for (r, e) in roots.iter_mut().zip(own_mirrors(&s_all, omega)) {
+        r.edge = e;
+    }
+    // Every root of T must be an eigenvalue the dense computation found.
+    let found = roots.iter().all(|r| {
+        eig.iter()
+            .any(|&z| (z - r.s).norm() <= 1e-7 * (1.0 + z.norm()))
+    });
+    let again = selection_of(s, &roots, omega, st)?;
+    (found
+        && again.stable == dense.stable
+        && same_exponents(&again.exponents, &dense.exponents, 1e-7))
+    .then_some(roots)
+}
+
+/// A starting point for one root: the predicted position, the previous root (tried if Newton
+/// fails from the prediction) and its null vector if known.
+struct Guess {
+    s: Complex64,
+    back: Complex64,
+    edge: bool,
+    v: Option<DVector<Complex64>>,
+}
+
+/// The roots of `T` near the guesses (upper half plane; the conjugates are implied). Guesses
+/// (with their conjugates) closer than `CLUSTER/T` to one another form a cluster, which is
+/// solved for all its roots at once ([`aberth`]): near a coalescence (a complex pair meeting
+/// on the real axis or at the band edge and splitting into two real multipliers) Newton's
+/// method for one root converges slowly or to the neighbour. The others are refined one by one.
+/// `None` when a root is not found.
+fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec<Root>> {
+    let t = 2.0 * PI / omega;
+    // The guesses and the conjugates of the complex ones, labelled by cluster.
+    let mut pts: Vec<(usize, bool, Complex64)> = Vec::with_capacity(2 * guesses.len());
+    for (i, g) in guesses.iter().enumerate() {
+        pts.push((i, false, g.s));
+        if g.s.im != 0.0 {
+            pts.push((i, true, g.s.conj()));
+        }
+    }
+    let mut label: Vec<usize> = (0..pts.len()).collect();
+    let merge = |label: &mut Vec<usize>, a: usize, b: usize| {
+        let (lo, hi) = (label[a].min(label[b]), label[a].max(label[b]));
+        label.iter_mut().filter(|l| **l == hi).for_each(|l| *l = lo);
+    };
+    // Single linkage (a handful of points).
+    for a in 0..pts.len() {
+        for b in a + 1..pts.len() {
+            if (pts[a].2 - pts[b].2).norm() * t < CLUSTER {
+                merge(&mut label, a, b);
+            }
+        }
+    }
+    // A root that Newton's method does not find on its own is usually at a coalescence that the
+    // step jumped into (a pair that split into two reals, or the reverse): it is solved again
+    // together with its nearest neighbour, a few times at most.
+    'attempt: for _ in 0..4 {
+        let mut roots = Vec::with_capacity(guesses.len() + 1);
+        let mut done = vec![false; pts.len()];
+        for k in 0..pts.len() {
+            if done[k] {
                 continue;
             }
-            return None;
-        } else if has_conj {
-            Role::Pair
-        } else {
-            // An upper exponent selected without its conjugate: the band-edge rule counted it
-            // once as a real negative multiplier (admissible checks its window and partner).
-            Role::Edge
-        };
-        let z0 = if role == Role::Real {
-            Complex64::new(z.re, 0.0)
-        } else {
-            z
-        };
-        let v0 = ch.start_vector(z0)?;
-        let (root, v) = ch.refine(z0, &v0)?;
-        // The root of T must be the eigenvalue the dense computation found.
-        if (root - z0).norm() > 1e-7 * (1.0 + z0.norm()) {
-            return None;
+            let members: Vec<usize> = (0..pts.len()).filter(|&j| label[j] == label[k]).collect();
+            members.iter().for_each(|&j| done[j] = true);
+            let has_conj = members.iter().any(|&j| pts[j].1);
+            if members.iter().all(|&j| pts[j].1) {
+                // The mirror image of a cluster of upper roots, solved with it.
+                continue;
+            }
+            if members.len() == 1 {
+                if let Some(r) = isolated(ch, &guesses[pts[k].0], omega) {
+                    roots.push(r);
+                    continue;
+                }
+                let near = (0..pts.len()).filter(|&j| j != k).min_by(|&x, &y| {
+                    let d = |j: usize| (pts[j].2 - pts[k].2).norm();
+                    d(x).total_cmp(&d(y))
+                })?;
+                merge(&mut label, k, near);
+                // Keep the conjugate images together too, so that they stay a mirror cluster.
+                let image = |i: usize, c: bool| pts.iter().position(|q| q.0 == i && q.1 == c);
+                if let (Some(a), Some(b)) =
+                    (image(pts[k].0, true), image(pts[near].0, !pts[near].1))
+                {
+                    merge(&mut label, a, b);
+                }
+                continue 'attempt;
+            }
+            let idx: Vec<usize> = members.iter().map(|&j| pts[j].0).collect();
+            if !has_conj {
+                // Roots of one half plane close to each other (e.g. a root and its mirror at
+                // the band edge): all of them together.
+                let mut z: Vec<Complex64> = idx.iter().map(|&i| guesses[i].s).collect();
+                if !(aberth(ch, &mut z, Mode::General) && z.iter().all(|w| w.im > 0.0)) {
+                    return None;
+                }
+                // Band-edge roots appear or disappear two at a time, from a root and its mirror
+                // meeting at the edge (the cluster of the two), or the reverse.
+                let edge = own_mirrors(&z, omega);
+                let (e_in, e_out) = (
+                    idx.iter().filter(|&&i| guesses[i].edge).count(),
+                    edge.iter().filter(|&&e| e).count(),
+                );
+                if e_in != e_out && !(z.len() == 2 && e_in.abs_diff(e_out) == 2) {
+                    return None;
+                }
+                roots.extend(z.into_iter().zip(edge).map(|(s, edge)| Root {
+                    s,
+                    v: None,
+                    before: None,
+                    edge,
+                }));
+            } else {
+                let found = self_conjugate(ch, &idx, guesses)?;
+                roots.extend(found.into_iter().map(|s| Root {
+                    s,
+                    v: None,
+                    before: None,
+                    edge: false,
+                }));
+            }
         }
-        let root = if role == Role::Real {
-            Complex64::new(root.re, 0.0)
-        } else {
-            root
-        };
-        members.push(Member {
-            s: root,
-            v,
-            role,
-            before: None,
-        });
+        return Some(roots);
     }
-    admissible(&members, omega, st).then_some(members)
+    None
+}
+
+/// A cluster on the real axis: one complex root near its conjugate, or two real roots near
+/// each other. Both configurations are tried (the previous one first): the iteration keeps
+/// the symmetry of its start, so it finds the pair only from a pair, the reals only from reals.
+fn self_conjugate(ch: &Characteristic, idx: &[usize], guesses: &[Guess]) -> Option<Vec<Complex64>> {
+    let zs: Vec<Complex64> = {
+        let mut v: Vec<usize> = idx.to_vec();
+        v.dedup();
+        v.iter().map(|&i| guesses[i].s).collect()
+    };
+    let as_pair = |c: Complex64, h: f64| -> Option<Vec<Complex64>> {
+        let mut z = vec![Complex64::new(c.re, h.abs())];
+        (aberth(ch, &mut z, Mode::ConjugatePair) && z[0].im > 1e-9 * (1.0 + z[0].norm()))
+            .then_some(z)
+    };
+    let as_reals = |a: f64, b: f64| -> Option<Vec<Complex64>> {
+        let mut z = vec![Complex64::new(a, 0.0), Complex64::new(b, 0.0)];
+        aberth(ch, &mut z, Mode::Real).then_some(z)
+    };
+    match zs.as_slice() {
+        [z] if z.im != 0.0 => as_pair(*z, z.im).or_else(|| as_reals(z.re - z.im, z.re + z.im)),
+        [a, b] if a.im == 0.0 && b.im == 0.0 => as_reals(a.re, b.re).or_else(|| {
+            as_pair(
+                Complex64::new(0.5 * (a.re + b.re), 0.0),
+                0.5 * (a.re - b.re),
+            )
+        }),
+        _ => None,
+    }
+}
+
+/// How the members of a cluster relate.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// Independent complex roots.
+    General,
+    /// Real roots (kept on the axis: T is real there).
+    Real,
+    /// One root whose conjugate is the other member.
+    ConjugatePair,
+}
+
+/// The Aberth–Ehrlich iteration for the roots `z` of `det T` in a cluster: Newton's method on
+/// `det T(s) / Π_{j≠i} (s − z_j)` for each member in turn, which converges to distinct roots
+/// however close they are. `false` when it does not converge.
+fn aberth(ch: &Characteristic, z: &mut [Complex64], mode: Mode) -> bool {
+    let one = Complex64::new(1.0, 0.0);
+    for _ in 0..MAX_ABERTH {
+        let mut largest: f64 = 0.0;
+        for i in 0..z.len() {
+            let Some(l) = ch.log_derivative(z[i]) else {
+                return false;
+            };
+            let mut others = Complex64::new(0.0, 0.0);
+            for (j, &w) in z.iter().enumerate() {
+                if j != i {
+                    others += one / (z[i] - w);
+                }
+            }
+            if mode == Mode::ConjugatePair {
+                others += one / (z[i] - z[i].conj());
+            }
+            let mut d = one / (l - others);
+            if mode == Mode::Real {
+                d.im = 0.0;
+            }
+            if !(d.re.is_finite() && d.im.is_finite()) {
+                return false;
+            }
+            z[i] -= d;
+            largest = largest.max(d.norm() / (1.0 + z[i].norm()));
+        }
+        if largest <= 1e-10 {
+            return true;
+        }
+    }
+    false
+}
+
+/// One root on its own: bordered Newton from the prediction, or from the previous root if that
+/// fails; a complex root must stay off the real axis and a real one on it.
+fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
+    let real = g.s.im == 0.0;
+    let v0 = match &g.v {
+        Some(v) => v.clone(),
+        None => ch.start_vector(g.s)?,
+    };
+    let (root, v) = ch
+        .refine(g.s, &v0)
+        .or_else(|| (g.back != g.s).then(|| ch.refine(g.back, &v0)).flatten())?;
+    // A jump to a copy shifted by iΩ (half the spacing of the copies) is not a continuation.
+    let t = 2.0 * PI / omega;
+    if (root - g.s).norm().min((root.conj() - g.s).norm()) * t > PI {
+        return None;
+    }
+    let on_axis = root.im.abs() <= 1e-9 * (1.0 + root.norm());
+    let (s, v, before) = match (real, on_axis) {
+        (true, true) => (Complex64::new(root.re, 0.0), v, g.back),
+        // A real root leaving the axis or a complex one reaching it, while no neighbour is
+        // close enough for a cluster: not a continuation.
+        (true, false) | (false, true) => return None,
+        // A pair that crossed the real axis: its upper member is now the conjugate.
+        (false, false) if root.im < 0.0 => (root.conj(), v.map(|z| z.conj()), g.back.conj()),
+        (false, false) => (root, v, g.back),
+    };
+    // A root keeps its band-edge role: one arriving at the edge alone may have left a partner
+    // behind (see [`Root::edge`]), and a band-edge root leaves the edge only with its partner.
+    if on_edge(s, omega) != g.edge {
+        return None;
+    }
+    Some(Root {
+        s,
+        v: Some(v),
+        before: Some(before),
+        edge: g.edge,
+    })
 }
 
 /// Continue the exponents of `prev` to the solution `(Ω, ∂P/∂λ)` of the same branch; `None`
@@ -416,49 +695,76 @@ pub fn step(
         return None;
     }
     let ch = Characteristic::new(s, omega, dp);
+    let t = 2.0 * PI / omega;
     // Linear extrapolation along the branch from the last two points (constant at the first).
     let ratio = match prev.before {
         Some(b) if prev.at != b => (at - prev.at) / (prev.at - b),
         _ => 0.0,
     };
-    let mut members = Vec::with_capacity(prev.members.len());
-    for m in &prev.members {
-        let mut guess = m.s + (m.s - m.before.unwrap_or(m.s)) * ratio;
-        if m.role == Role::Real {
-            guess.im = 0.0;
+    let guesses: Vec<Guess> = prev
+        .roots
+        .iter()
+        .map(|r| {
+            let mut g = r.s + (r.s - r.before.unwrap_or(r.s)) * ratio;
+            if r.s.im == 0.0 {
+                g.im = 0.0;
+            } else if g.im <= 0.0 {
+                // An extrapolation across the axis: the conjugate is the upper member.
+                g = g.conj();
+            }
+            Guess {
+                s: g,
+                back: r.s,
+                v: r.v.clone(),
+                edge: r.edge,
+            }
+        })
+        .collect();
+    let mut roots = solve_roots(&ch, &guesses, omega)?;
+    // Roots near the band edge bring their mirrors conj(s) + iΩ, the eigenvalues entering the
+    // extended strip from above.
+    let w = Complex64::new(0.0, omega);
+    for k in 0..roots.len() {
+        let z = roots[k].s;
+        if z.im < mirror_from(omega, st) {
+            continue;
         }
-        // The extrapolated guess, or the previous root if Newton fails from there.
-        let (root, v) = ch
-            .refine(guess, &m.v)
-            .or_else(|| (ratio != 0.0).then(|| ch.refine(m.s, &m.v)).flatten())?;
-        if m.role == Role::Real && root.im.abs() > 1e-9 * (1.0 + root.norm()) {
+        if z.im >= omega {
             return None;
         }
-        let (root, v, before) = match m.role {
-            Role::Real => (Complex64::new(root.re, 0.0), v, m.s),
-            // A pair that crossed the real axis: its upper member is now the conjugate.
-            Role::Pair if root.im < 0.0 => (root.conj(), v.map(|z| z.conj()), m.s.conj()),
-            _ => (root, v, m.s),
-        };
-        members.push(Member {
-            s: root,
-            v,
-            role: m.role,
-            before: Some(before),
+        let g = z.conj() + w;
+        // Its own mirror (a real negative multiplier), or already in the set.
+        if roots[k].edge
+            || roots
+                .iter()
+                .enumerate()
+                .any(|(j, r)| j != k && (r.s - g).norm() * t <= MIRROR_TOL)
+        {
+            continue;
+        }
+        let v0 = ch.start_vector(g)?;
+        let (m, v) = ch.refine(g, &v0)?;
+        // Not z itself, near the mirror point, and not a band-edge root (those come in pairs).
+        if (m - z).norm() <= 1e-9 * (1.0 + z.norm())
+            || (m - g).norm() * t > MIRROR_TOL
+            || m.im.abs() <= 1e-9 * (1.0 + m.norm())
+            || on_edge(m, omega)
+        {
+            return None;
+        }
+        roots.push(Root {
+            s: m,
+            v: Some(v),
+            before: None,
+            edge: false,
         });
     }
-    // No test of how far each root moved: a root that converged to a neighbour's exponent
-    // duplicates a multiplier, and one that converged to a copy leaves the strip, both of which
-    // the admissibility test rejects. An admissible set has one distinct, separated member for
-    // each of the 2n multipliers, each on its representative in the strip, which is what the
-    // dense selection keeps.
-    if !admissible(&members, omega, st) {
-        return None;
-    }
-    let stability = Stability::new(s, exponents_of(&members), true, None);
+    let limit = drop_above(omega, st);
+    roots.retain(|r| r.s.im <= limit);
+    let stability = selection_of(s, &roots, omega, st)?;
     Some(Track {
         stability,
-        members,
+        roots,
         at,
         before: Some(prev.at),
     })
