@@ -164,8 +164,13 @@ impl<S: Residual> Ctx<'_, S> {
 
     /// Unit tangent at y, oriented so that its dot product with `reference` is positive.
     fn tangent(&mut self, y: &[f64], reference: &[f64]) -> Option<Vec<f64>> {
-        let n = self.sys.dim();
         let j = self.jacobian(y);
+        Self::tangent_of(&j, reference)
+    }
+
+    /// Unit tangent for the Jacobian `[R_x | R_p]` of a point.
+    fn tangent_of(j: &DMatrix<f64>, reference: &[f64]) -> Option<Vec<f64>> {
+        let n = j.nrows();
         let mut a = DMatrix::zeros(n + 1, n + 1);
         a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
         for (c, v) in reference.iter().enumerate() {
@@ -181,18 +186,26 @@ impl<S: Residual> Ctx<'_, S> {
         Some(t.iter().map(|v| v / norm).collect())
     }
 
-    /// Correct `pred` onto the branch within the hyperplane `normalᵀ·(y − pred) = 0`.
-    fn correct(&mut self, pred: &[f64], normal: &[f64]) -> Result<(Vec<f64>, usize), SolveError> {
+    /// Correct `pred` onto the branch within the hyperplane `normalᵀ·(y − pred) = 0`; with the
+    /// solution and the iteration count, the Jacobian `[R_x | R_p]` at the solution when the
+    /// solver's last evaluation computed it (Newton's method always ends with one).
+    fn correct(
+        &mut self,
+        pred: &[f64],
+        normal: &[f64],
+    ) -> Result<(Vec<f64>, usize, Option<DMatrix<f64>>), SolveError> {
         let n = self.sys.dim();
         let mut y = DVector::from_column_slice(pred);
         let mut rbuf = vec![0.0; n];
         let mut jbuf = DMatrix::zeros(n, n + 1);
         let sys = &mut *self.sys;
         let mut evals = 0;
+        let mut last_with_jacobian = false;
         let stats = solve(
             |y: &DVector<f64>, r: &mut DVector<f64>, jac: Option<&mut DMatrix<f64>>| {
                 evals += 1;
                 let want = jac.is_some();
+                last_with_jacobian = want;
                 sys.eval(
                     y.as_slice(),
                     &mut rbuf,
@@ -212,7 +225,8 @@ impl<S: Residual> Ctx<'_, S> {
         );
         self.evaluations += evals;
         let stats = stats?;
-        Ok((y.iter().copied().collect(), stats.iterations))
+        let jac = last_with_jacobian.then_some(jbuf);
+        Ok((y.iter().copied().collect(), stats.iterations, jac))
     }
 
     /// A point at arc length `ds` from `from` along its tangent (used for event location).
@@ -223,10 +237,13 @@ impl<S: Residual> Ctx<'_, S> {
             .zip(&from.tangent)
             .map(|(y, t)| y + ds * t)
             .collect();
-        let (y, it) = self.correct(&pred, &from.tangent)?;
-        let tangent = self
-            .tangent(&y, &from.tangent)
-            .ok_or(SolveError::Singular {
+        let (y, it, jac) = self.correct(&pred, &from.tangent)?;
+        // The tangent from the corrector's last Jacobian, at the solution already.
+        let tangent = match jac {
+            Some(j) => Self::tangent_of(&j, &from.tangent),
+            None => self.tangent(&y, &from.tangent),
+        }
+        .ok_or(SolveError::Singular {
                 method: "tangent",
                 iterations: it,
             })?;
