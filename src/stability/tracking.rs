@@ -64,6 +64,15 @@ const MAX_ABERTH: usize = 12;
 /// Newton iterations allowed for one root.
 const MAX_NEWTON: usize = 8;
 
+/// How [`Characteristic::eval_into`] returns `dT/ds`.
+enum Derivative<'a> {
+    Matrix(&'a mut DMatrix<Complex64>),
+    /// `dT/ds·v` only (the vector, the output).
+    Applied(&'a DVector<Complex64>, &'a mut [Complex64]),
+    /// Not wanted.
+    Skip,
+}
+
 /// The characteristic matrix `T(s) = A(s) + B(s)·∂P/∂λ` of one periodic solution.
 pub struct Characteristic<'a> {
     structure: &'a Structure,
@@ -93,23 +102,44 @@ impl<'a> Characteristic<'a> {
     /// eigen-directions `c ∓ i·s` with `Z(s ± ikΩ)`; back in (c, s) components a scalar
     /// function z gives the block `½[[z₊ + z₋, −i(z₊ − z₋)], [i(z₊ − z₋), z₊ + z₋]]`.
     pub fn eval(&self, s: Complex64, t: &mut DMatrix<Complex64>, dt: &mut DMatrix<Complex64>) {
+        self.eval_into(s, t, Derivative::Matrix(dt));
+    }
+
+    /// `T(s)`, and `dT/ds` as a matrix or only applied to a vector (`dT/ds·v = A'·v +
+    /// B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per harmonic, which is all Newton's method needs).
+    fn eval_into(&self, s: Complex64, t: &mut DMatrix<Complex64>, mut d: Derivative<'_>) {
         let n = self.order();
         let h = basis::harmonics_of(n);
         let i = Complex64::i();
+        let zero = Complex64::new(0.0, 0.0);
         let block = |p: Complex64, m: Complex64| -> [[Complex64; 2]; 2] {
             let (sum, dif) = ((p + m) * 0.5, (p - m) * 0.5);
             [[sum, -i * dif], [i * dif, sum]]
+        };
+        // ∂P/∂λ·v, for the derivative applied to v.
+        let pv: Vec<Complex64> = match &d {
+            Derivative::Applied(v, _) => (0..n)
+                .map(|r| (0..n).map(|c| v[c] * self.dp[(r, c)]).sum())
+                .collect(),
+            _ => Vec::new(),
         };
         for k in 0..=h {
             if k == 0 {
                 let (a, b, da, db) = self.structure.condensed_at(s);
                 for c in 0..n {
-                    let g = self.dp[(0, c)];
-                    t[(0, c)] = b * g;
-                    dt[(0, c)] = db * g;
+                    t[(0, c)] = b * self.dp[(0, c)];
                 }
                 t[(0, 0)] += a;
-                dt[(0, 0)] += da;
+                match &mut d {
+                    Derivative::Matrix(dt) => {
+                        for c in 0..n {
+                            dt[(0, c)] = db * self.dp[(0, c)];
+                        }
+                        dt[(0, 0)] += da;
+                    }
+                    Derivative::Applied(v, out) => out[0] = da * v[0] + db * pv[0],
+                    Derivative::Skip => {}
+                }
                 continue;
             }
             let w = Complex64::new(0.0, k as f64 * self.omega);
@@ -126,14 +156,37 @@ impl<'a> Characteristic<'a> {
                 let g = [self.dp[(r[0], c)], self.dp[(r[1], c)]];
                 for x in 0..2 {
                     t[(r[x], c)] = bb[x][0] * g[0] + bb[x][1] * g[1];
-                    dt[(r[x], c)] = bdb[x][0] * g[0] + bdb[x][1] * g[1];
                 }
             }
             for x in 0..2 {
                 for y in 0..2 {
                     t[(r[x], r[y])] += ba[x][y];
-                    dt[(r[x], r[y])] += bda[x][y];
                 }
+            }
+            match &mut d {
+                Derivative::Matrix(dt) => {
+                    for c in 0..n {
+                        let g = [self.dp[(r[0], c)], self.dp[(r[1], c)]];
+                        for x in 0..2 {
+                            dt[(r[x], c)] = bdb[x][0] * g[0] + bdb[x][1] * g[1];
+                        }
+                    }
+                    for x in 0..2 {
+                        for y in 0..2 {
+                            dt[(r[x], r[y])] += bda[x][y];
+                        }
+                    }
+                }
+                Derivative::Applied(v, out) => {
+                    for x in 0..2 {
+                        let mut acc = zero;
+                        for y in 0..2 {
+                            acc += bda[x][y] * v[r[y]] + bdb[x][y] * pv[r[y]];
+                        }
+                        out[r[x]] = acc;
+                    }
+                }
+                Derivative::Skip => {}
             }
         }
     }
@@ -155,24 +208,23 @@ impl<'a> Characteristic<'a> {
         let mut v = u.clone();
         let mut s = s0;
         let mut t = DMatrix::zeros(n, n);
-        let mut dt = DMatrix::zeros(n, n);
         let zero = Complex64::new(0.0, 0.0);
+        let mut dtv = vec![zero; n];
         // The bordered matrix, row-major, and the right-hand side (overwritten by the step).
         let w = n + 1;
         let mut m = vec![zero; w * w];
         let mut step = vec![zero; w];
         let mut last = 0.0;
         for _ in 0..MAX_NEWTON {
-            self.eval(s, &mut t, &mut dt);
+            self.eval_into(s, &mut t, Derivative::Applied(&v, &mut dtv));
             for r in 0..n {
-                let (mut tv, mut dtv) = (zero, zero);
+                let mut tv = zero;
                 for c in 0..n {
                     let a = t[(r, c)];
                     m[r * w + c] = a;
                     tv += a * v[c];
-                    dtv += dt[(r, c)] * v[c];
                 }
-                m[r * w + n] = dtv;
+                m[r * w + n] = dtv[r];
                 m[n * w + r] = u[r].conj();
                 step[r] = -tv;
             }
@@ -208,8 +260,7 @@ impl<'a> Characteristic<'a> {
     fn start_vector(&self, s0: Complex64) -> Option<DVector<Complex64>> {
         let n = self.order();
         let mut t = DMatrix::zeros(n, n);
-        let mut dt = DMatrix::zeros(n, n);
-        self.eval(s0, &mut t, &mut dt);
+        self.eval_into(s0, &mut t, Derivative::Skip);
         let lu = t.lu();
         // A fixed, generic start (deterministic; not orthogonal to any eigenvector in practice).
         let mut v = DVector::from_fn(n, |r, _| Complex64::new(1.0 + 0.37 * r as f64, 0.1));
