@@ -244,9 +244,9 @@ impl<S: Residual> Ctx<'_, S> {
             None => self.tangent(&y, &from.tangent),
         }
         .ok_or(SolveError::Singular {
-                method: "tangent",
-                iterations: it,
-            })?;
+            method: "tangent",
+            iterations: it,
+        })?;
         Ok(Point {
             y,
             tangent,

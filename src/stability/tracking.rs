@@ -577,13 +577,36 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                 continue 'attempt;
             }
             let idx: Vec<usize> = members.iter().map(|&j| pts[j].0).collect();
-            if !has_conj {
+            // Real roots close to each other are a cluster on the axis too.
+            let on_axis = has_conj || idx.iter().all(|&i| guesses[i].s.im == 0.0);
+            if !on_axis {
                 // Roots of one half plane close to each other (e.g. a root and its mirror at
                 // the band edge): all of them together.
-                let mut z: Vec<Complex64> = idx.iter().map(|&i| guesses[i].s).collect();
-                if !(aberth(ch, &mut z, Mode::General) && z.iter().all(|w| w.im > 0.0)) {
+                let start: Vec<Complex64> = idx.iter().map(|&i| guesses[i].s).collect();
+                let solve = |mut z: Vec<Complex64>| {
+                    (aberth(ch, &mut z, Mode::General) && z.iter().all(|w| w.im > 0.0)).then_some(z)
+                };
+                // Two roots at the band edge behave there as a pair at the real axis does
+                // (mirror symmetry for conjugation): two band-edge roots a, b may have become a
+                // root and its mirror c ± i·|a − b|/2 about the edge, or the reverse.
+                let other = |z: &[Complex64]| -> Option<Vec<Complex64>> {
+                    let [a, b] = z else { return None };
+                    let half = Complex64::new(0.0, 0.5 * omega);
+                    let c = 0.5 * (a.re + b.re);
+                    Some(if idx.iter().all(|&i| guesses[i].edge) {
+                        let d = 0.5 * (a.re - b.re).abs();
+                        vec![half + Complex64::new(c, -d), half + Complex64::new(c, d)]
+                    } else {
+                        let d = 0.5 * (a.im - b.im).abs();
+                        vec![
+                            half + Complex64::new(c - d, 0.0),
+                            half + Complex64::new(c + d, 0.0),
+                        ]
+                    })
+                };
+                let Some(z) = solve(start.clone()).or_else(|| other(&start).and_then(solve)) else {
                     return None;
-                }
+                };
                 // Band-edge roots appear or disappear two at a time, from a root and its mirror
                 // meeting at the edge (the cluster of the two), or the reverse.
                 let edge = own_mirrors(&z, omega);
