@@ -303,6 +303,8 @@ struct Run {
     /// of the next run (the check against that run's dense anchor), if it was reliable.
     last_continued: bool,
     lookahead: Option<Stability>,
+    /// The dense computation at the run's last point, the check where there is no lookahead.
+    end_dense: Option<Stability>,
 }
 
 fn analyse_run(
@@ -318,6 +320,7 @@ fn analyse_run(
         continued: 0,
         last_continued: false,
         lookahead: None,
+        end_dense: None,
     };
     for p in pts {
         let (t, cont) = stability_near(sys, p, st, run.tracks.last())?;
@@ -330,6 +333,9 @@ fn analyse_run(
         run.lookahead = sys
             .stability_step(t, q.s, q.x(), q.param(), st)
             .map(|t| t.stability);
+    }
+    if let (true, None, Some(p)) = (run.last_continued, &run.lookahead, pts.last()) {
+        run.end_dense = Some(sys.stability(p.x(), p.param(), st)?);
     }
     Ok(run)
 }
@@ -606,14 +612,14 @@ fn finish_branch(
         if !runs[r].last_continued {
             continue;
         }
-        let ok = match (&runs[r].lookahead, runs.get(r + 1)) {
-            (Some(l), Some(next)) => same_stability(l, &next.points[0].stability),
-            _ => {
-                let last = runs[r].points.len() - 1;
-                let p = &pts[starts[r] + last];
-                let dense = sys.stability(p.x(), p.param(), &st)?;
-                same_stability(&dense, &runs[r].points[last].stability)
-            }
+        let ok = match (&runs[r].lookahead, runs.get(r + 1), &runs[r].end_dense) {
+            (Some(l), Some(next), _) => same_stability(l, &next.points[0].stability),
+            (_, _, Some(dense)) => runs[r]
+                .points
+                .last()
+                .is_some_and(|q| same_stability(dense, &q.stability)),
+            // A lookahead past the branch end cannot happen; no check is no agreement.
+            _ => false,
         };
         if !ok {
             redone += 1;

@@ -83,22 +83,27 @@ pub fn product_matrix(g: &[f64], h: usize, out: &mut DMatrix<f64>) {
     debug_assert_eq!(out.nrows(), n);
     debug_assert_eq!(out.ncols(), n);
     let gh = harmonics_of(g.len());
-    // Complex coefficient G_m of e^{imθ} (m may be negative).
-    let gc = |m: i64| -> Complex64 {
-        let a = m.unsigned_abs() as usize;
-        if a > gh {
-            Complex64::new(0.0, 0.0)
-        } else if a == 0 {
-            Complex64::new(g[0], 0.0)
-        } else {
-            let z = Complex64::new(0.5 * g[2 * a - 1], -0.5 * g[2 * a]);
-            if m > 0 {
-                z
+    // Complex coefficients G_m of e^{imθ}, m = −2h..=2h (those are all the products reach),
+    // tabulated once: this runs at every Jacobian evaluation.
+    let span = 2 * h as i64;
+    let table: Vec<Complex64> = (-span..=span)
+        .map(|m| {
+            let a = m.unsigned_abs() as usize;
+            if a > gh {
+                Complex64::new(0.0, 0.0)
+            } else if a == 0 {
+                Complex64::new(g[0], 0.0)
             } else {
-                z.conj()
+                let z = Complex64::new(0.5 * g[2 * a - 1], -0.5 * g[2 * a]);
+                if m > 0 {
+                    z
+                } else {
+                    z.conj()
+                }
             }
-        }
-    };
+        })
+        .collect();
+    let gc = |m: i64| table[(m + span) as usize];
     // Column for each basis function of x: its complex coefficients X_{±k}.
     for col in 0..n {
         let (k, xk) = if col == 0 {
