@@ -151,6 +151,10 @@ struct Ctx<'a, S: Residual> {
     evaluations: usize,
 }
 
+/// A corrected point: the solution, the iteration count, and the Jacobian `[R_x | R_p]` at the
+/// solution if the solver's last evaluation computed it.
+type Corrected = (Vec<f64>, usize, Option<DMatrix<f64>>);
+
 impl<S: Residual> Ctx<'_, S> {
     /// Full Jacobian `[R_x | R_p]` at y.
     fn jacobian(&mut self, y: &[f64]) -> DMatrix<f64> {
@@ -172,7 +176,7 @@ impl<S: Residual> Ctx<'_, S> {
     fn tangent_of(j: &DMatrix<f64>, reference: &[f64]) -> Option<Vec<f64>> {
         let n = j.nrows();
         let mut a = DMatrix::zeros(n + 1, n + 1);
-        a.view_mut((0, 0), (n, n + 1)).copy_from(&j);
+        a.view_mut((0, 0), (n, n + 1)).copy_from(j);
         for (c, v) in reference.iter().enumerate() {
             a[(n, c)] = *v;
         }
@@ -189,11 +193,7 @@ impl<S: Residual> Ctx<'_, S> {
     /// Correct `pred` onto the branch within the hyperplane `normalᵀ·(y − pred) = 0`; with the
     /// solution and the iteration count, the Jacobian `[R_x | R_p]` at the solution when the
     /// solver's last evaluation computed it (Newton's method always ends with one).
-    fn correct(
-        &mut self,
-        pred: &[f64],
-        normal: &[f64],
-    ) -> Result<(Vec<f64>, usize, Option<DMatrix<f64>>), SolveError> {
+    fn correct(&mut self, pred: &[f64], normal: &[f64]) -> Result<Corrected, SolveError> {
         let n = self.sys.dim();
         let mut y = DVector::from_column_slice(pred);
         let mut rbuf = vec![0.0; n];
