@@ -604,9 +604,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                         ]
                     })
                 };
-                let Some(z) = solve(start.clone()).or_else(|| other(&start).and_then(solve)) else {
-                    return None;
-                };
+                let z = solve(start.clone()).or_else(|| other(&start).and_then(solve))?;
                 // Band-edge roots appear or disappear two at a time, from a root and its mirror
                 // meeting at the edge (the cluster of the two), or the reverse.
                 let edge = own_mirrors(&z, omega);
