@@ -369,22 +369,24 @@ fn graze_value(ev: Event, lambda_min: f64, lambda_max: f64, b: f64) -> f64 {
 }
 
 /// Event functions along the branch (grazing conditions of MODEL.md §6 and stability).
-fn event_value(
+/// The exponents continued along the iterates of an event location, each from the latest,
+/// so that every step is short; the largest real part is the event function.
+fn max_re_along(
     sys: &mut Hbm,
     p: &Point,
-    ev: Event,
     st: &StabilitySettings,
-    near: Option<&Track>,
+    near: &Track,
+    chain: &mut Option<Track>,
 ) -> f64 {
-    match ev {
-        Event::Separation | Event::BackContact | Event::DriveContactLoss => {
-            let (lmin, lmax) = sys.lambda_extremes(p.x());
-            graze_value(ev, lmin, lmax, sys.model().b)
+    let from = chain.as_ref().unwrap_or(near);
+    match stability_near(sys, p, st, Some(from)) {
+        Ok((t, _)) => {
+            let v = t.stability.max_re;
+            // The iterates jump back and forth: no extrapolation from them.
+            *chain = Some(t.restarted());
+            v
         }
-        Event::Bifurcation(_) => stability_near(sys, p, st, near)
-            .map(|(t, _)| t.stability.max_re)
-            .unwrap_or(f64::NAN),
-        Event::Fold => p.tangent[p.tangent.len() - 1],
+        Err(_) => f64::NAN,
     }
 }
 
@@ -716,11 +718,19 @@ fn events_between(
     for ev in events_to_locate(a, b, sys.model().b) {
         // Stability changes are located on the exponents continued from a.
         let stability_change = matches!(ev, Event::Bifurcation(_));
+        let mut chain: Option<Track> = None;
         let located = continuation::locate_event(
             sys,
             &a.point,
             &b.point,
-            |s, q| event_value(s, q, ev, &st, stability_change.then_some(near)),
+            |s, q| {
+                if stability_change {
+                    max_re_along(s, q, &st, near, &mut chain)
+                } else {
+                    let (lmin, lmax) = s.lambda_extremes(q.x());
+                    graze_value(ev, lmin, lmax, s.model().b)
+                }
+            },
             &cfg.solver,
             cfg.continuation.locate_tol,
         );
@@ -728,7 +738,7 @@ fn events_between(
             unlocated += 1;
             continue;
         };
-        let (t, _) = stability_near(sys, &p, &st, Some(near))?;
+        let (t, _) = stability_near(sys, &p, &st, Some(chain.as_ref().unwrap_or(near)))?;
         let mut sp = point_of(sys, &p, t.stability);
         if stability_change {
             sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));

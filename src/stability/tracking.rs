@@ -343,6 +343,17 @@ pub struct Track {
 }
 
 impl Track {
+    /// The same exponents without the history of the continuation: the next step starts from
+    /// these roots as they are (for points visited in no particular order, as the iterates of
+    /// an event location).
+    pub fn restarted(mut self) -> Self {
+        self.before = None;
+        for r in &mut self.roots {
+            r.before = None;
+        }
+        self
+    }
+
     /// Whether the exponents can be continued from this point.
     pub fn continuable(&self) -> bool {
         !self.roots.is_empty()
