@@ -4,7 +4,8 @@
 //! form, then the Francis implicit double-shift QR iteration with deflation, computing
 //! eigenvalues only (no Schur vectors are accumulated, which roughly halves the work compared
 //! with a full Schur decomposition). Each eigenvalue block gets an iteration cap; exceeding it is
-//! an error, never an endless loop.
+//! an error, never an endless loop. Also the small complex solves of the continued exponents
+//! (MODEL.md §5; [`crate::stability::tracking`]).
 
 use num_complex::Complex64;
 

@@ -17,7 +17,7 @@
 //! Not the selected exponents alone but every Hill eigenvalue the selection rule of
 //! [`super::hill`] can examine: those of the *extended strip* `|Im s| ≤ (½ + edge_tol)·Ω`
 //! (stored as the roots with `Im s ≥ 0`; conjugates are implied), continued from a dense start.
-//! The one selection function ([`super::select`]) is then applied to this set, so the result is
+//! The one selection function (`stability::select`) is then applied to this set, so the result is
 //! the dense result whenever the set is complete. Completeness is kept by
 //! - *mirrors*: an eigenvalue can enter the extended strip only at its top, as the mirror
 //!   `conj(s) + iΩ` of a root s approaching the band edge (a copy of its conjugate); every root
@@ -441,7 +441,8 @@ pub fn start(
     let mut eig = hill_eigenvalues(s, omega, dp)?;
     let sel = select(&mut eig, omega, 2 * s.dofs(), st);
     let stability = Stability::new(s, sel.exponents, sel.consistent, Some(sel.skipped));
-    let mut roots = if sel.consistent && sel.reach <= strip_limit(omega, st) {
+    // Nothing to prepare when the exponents are not continued (`stability.track = false`).
+    let mut roots = if st.track && sel.consistent && sel.reach <= strip_limit(omega, st) {
         roots_of(&eig, &stability, s, omega, dp, st).unwrap_or_default()
     } else {
         Vec::new()
