@@ -368,7 +368,6 @@ fn graze_value(ev: Event, lambda_min: f64, lambda_max: f64, b: f64) -> f64 {
     }
 }
 
-/// Event functions along the branch (grazing conditions of MODEL.md §6 and stability).
 /// The exponents continued along the iterates of an event location, each from the latest,
 /// so that every step is short; the largest real part is the event function.
 fn max_re_along(
@@ -494,9 +493,13 @@ fn for_each_index<T: Send, E: Send>(
     f: impl Fn(&mut Hbm, usize) -> Result<T, E> + Sync + Send,
 ) -> Result<Vec<T>, E> {
     if parallel {
-        idx.par_iter()
+        // All results first, then the first error in index order (not whichever a worker
+        // met first), so that the outcome does not depend on the scheduling.
+        let all: Vec<Result<T, E>> = idx
+            .par_iter()
             .map_init(|| sys.clone(), |s, &i| f(s, i))
-            .collect()
+            .collect();
+        all.into_iter().collect()
     } else {
         idx.iter().map(|&i| f(sys, i)).collect()
     }
@@ -582,10 +585,8 @@ fn trace_and_analyse(
         .into_iter()
         .map(|(_, r)| r)
         .collect::<Result<Vec<Run>, _>>()?;
-    let mut events = Vec::new();
-    for (k, e) in located.into_inner().unwrap_or_default() {
-        events.push((k, e?));
-    }
+    let mut events = located.into_inner().unwrap_or_default();
+    events.sort_by_key(|(k, _)| *k);
     finish_branch(sys, &branch, runs, events, cfg)
 }
 
@@ -594,7 +595,7 @@ fn finish_branch(
     sys: &mut Hbm,
     branch: &Branch,
     mut runs: Vec<Run>,
-    events: Vec<(usize, SegmentEvents)>,
+    events: Vec<(usize, Result<SegmentEvents, StabilityError>)>,
     cfg: &SweepConfig,
 ) -> Result<FrequencyResponse, SweepError> {
     let st = cfg.stability;
@@ -604,9 +605,10 @@ fn finish_branch(
     // Check every run that ends on continued exponents against the dense computation at the
     // next anchor (or at its own last point); redo a run that disagrees densely.
     let mut redone = 0;
-    let mut located: Vec<Option<SegmentEvents>> = vec![None; pts.len().saturating_sub(1)];
+    let mut early: Vec<Option<Result<SegmentEvents, StabilityError>>> =
+        (0..pts.len().saturating_sub(1)).map(|_| None).collect();
     for (k, e) in events {
-        if let Some(l) = located.get_mut(k) {
+        if let Some(l) = early.get_mut(k) {
             *l = Some(e);
         }
     }
@@ -633,10 +635,15 @@ fn finish_branch(
             };
             runs[r] = analyse_run(sys, &pts[i..end], None, &dense)?;
             // Its events are located again on the new exponents.
-            for l in located.iter_mut().take(end.saturating_sub(1)).skip(i) {
+            for l in early.iter_mut().take(end.saturating_sub(1)).skip(i) {
                 *l = None;
             }
         }
+    }
+    // The surviving early results, their errors in segment order.
+    let mut located: Vec<Option<SegmentEvents>> = Vec::with_capacity(early.len());
+    for e in early {
+        located.push(e.transpose()?);
     }
     let continued = runs.iter().map(|r| r.continued).sum();
     let mut base = Vec::with_capacity(pts.len());

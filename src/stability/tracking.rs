@@ -55,6 +55,9 @@ const MIRROR_TOL: f64 = 0.1;
 /// Eigenvalues closer than this (in units of `T·Δs`) are solved together as a cluster.
 const CLUSTER: f64 = 0.05;
 
+/// How far (in units of `T·Δs`) a cluster's roots may lie from its guesses.
+const CLUSTER_REACH: f64 = 0.5;
+
 /// Eigenvalues closer than this (in units of `T·Δs`) are not resolved as two.
 const DISTINCT: f64 = 1e-6;
 
@@ -481,20 +484,23 @@ fn roots_of(
     st: &StabilitySettings,
 ) -> Option<Vec<Root>> {
     let ch = Characteristic::new(s, omega, dp);
-    let guesses: Vec<Guess> = eig
+    let kept: Vec<Complex64> = eig
         .iter()
         .filter_map(|&z| {
             let real = z.im.abs() <= conj_tol(z);
             let keep = (z.im >= 0.0 || real) && z.im <= drop_above(omega, st);
-            keep.then(|| {
-                let z = if real { Complex64::new(z.re, 0.0) } else { z };
-                Guess {
-                    s: z,
-                    back: z,
-                    v: None,
-                    edge: false,
-                }
-            })
+            keep.then(|| if real { Complex64::new(z.re, 0.0) } else { z })
+        })
+        .collect();
+    // The dense set is complete: its band-edge roots are those without a distinct mirror.
+    let guesses: Vec<Guess> = kept
+        .iter()
+        .zip(own_mirrors(&kept, omega))
+        .map(|(&z, edge)| Guess {
+            s: z,
+            back: z,
+            v: None,
+            edge,
         })
         .collect();
     let mut roots = solve_roots(&ch, &guesses, omega)?;
@@ -603,6 +609,9 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                 // root and its mirror c ± i·|a − b|/2 about the edge, or the reverse.
                 let other = |z: &[Complex64]| -> Option<Vec<Complex64>> {
                     let [a, b] = z else { return None };
+                    if !(on_edge(*a, omega) && on_edge(*b, omega)) {
+                        return None;
+                    }
                     let half = Complex64::new(0.0, 0.5 * omega);
                     let c = 0.5 * (a.re + b.re);
                     Some(if idx.iter().all(|&i| guesses[i].edge) {
@@ -617,6 +626,13 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     })
                 };
                 let z = solve(start.clone()).or_else(|| other(&start).and_then(solve))?;
+                // The cluster's roots are where its guesses were, not roots found elsewhere.
+                let t = 2.0 * PI / omega;
+                let near_start =
+                    |w: &Complex64| start.iter().any(|g| (g - w).norm() * t <= CLUSTER_REACH);
+                if !z.iter().all(near_start) {
+                    return None;
+                }
                 // Band-edge roots appear or disappear two at a time, from a root and its mirror
                 // meeting at the edge (the cluster of the two), or the reverse.
                 let edge = own_mirrors(&z, omega);
@@ -738,6 +754,9 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
         .refine(g.s, &v0)
         .or_else(|| (g.back != g.s).then(|| ch.refine(g.back, &v0)).flatten())?;
     // A jump to a copy shifted by iΩ (half the spacing of the copies) is not a continuation.
+    // A landing on another eigenvalue of the strip duplicates it (`distinct`), and one on an
+    // eigenvalue beyond the strip, whose mirror is in the set already, leaves a multiplier
+    // without a root, so that the selection does not complete inside the strip.
     let t = 2.0 * PI / omega;
     if (root - g.s).norm().min((root.conj() - g.s).norm()) * t > PI {
         return None;
@@ -831,7 +850,7 @@ pub fn step(
         // Not z itself, near the mirror point, and not a band-edge root (those come in pairs).
         if (m - z).norm() <= 1e-9 * (1.0 + z.norm())
             || (m - g).norm() * t > MIRROR_TOL
-            || m.im.abs() <= 1e-9 * (1.0 + m.norm())
+            || m.im <= 1e-9 * (1.0 + m.norm())
             || on_edge(m, omega)
         {
             return None;
