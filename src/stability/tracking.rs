@@ -155,31 +155,24 @@ impl<'a> Characteristic<'a> {
                 block(dbp, dbm),
             );
             let r = [2 * k - 1, 2 * k];
-            for c in 0..n {
-                let g = [self.dp[(r[0], c)], self.dp[(r[1], c)]];
-                for x in 0..2 {
-                    t[(r[x], c)] = bb[x][0] * g[0] + bb[x][1] * g[1];
-                }
-            }
-            for x in 0..2 {
-                for y in 0..2 {
-                    t[(r[x], r[y])] += ba[x][y];
-                }
-            }
-            match &mut d {
-                Derivative::Matrix(dt) => {
+            // Rows r of  a·I + b·∂P/∂λ  for 2 × 2 blocks a, b (T, and its derivative).
+            let rows =
+                |m: &mut DMatrix<Complex64>, a: &[[Complex64; 2]; 2], b: &[[Complex64; 2]; 2]| {
                     for c in 0..n {
                         let g = [self.dp[(r[0], c)], self.dp[(r[1], c)]];
                         for x in 0..2 {
-                            dt[(r[x], c)] = bdb[x][0] * g[0] + bdb[x][1] * g[1];
+                            m[(r[x], c)] = b[x][0] * g[0] + b[x][1] * g[1];
                         }
                     }
                     for x in 0..2 {
                         for y in 0..2 {
-                            dt[(r[x], r[y])] += bda[x][y];
+                            m[(r[x], r[y])] += a[x][y];
                         }
                     }
-                }
+                };
+            rows(t, &ba, &bb);
+            match &mut d {
+                Derivative::Matrix(dt) => rows(dt, &bda, &bdb),
                 Derivative::Applied(v, out) => {
                     for x in 0..2 {
                         let mut acc = zero;
