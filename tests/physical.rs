@@ -131,4 +131,34 @@ fn physical_and_non_dimensional_runs_give_the_same_branch_map_and_decision() {
         dn.recommendation.as_ref().unwrap().b,
     );
     assert!((ra - rb).abs() < 1e-9, "{ra} vs {rb}");
+    // The decision in the designer's units: the [gear] torque comes back, the backlash is the
+    // robust µm range's centre (the conversion is linear), K_v is the ratio of the forces, the
+    // peak lies in the rpm band; the non-dimensional problem has no physical block.
+    let json = |q: &Problem, d: &gearopt::design::Decision| -> serde_json::Value {
+        let text =
+            gearopt::report::design::safe_range_json(q, &q.operating.unwrap(), d, 0.0).unwrap();
+        serde_json::from_str(&text).unwrap()
+    };
+    let (jp, jn) = (json(&p, &dp), json(&n, &dn));
+    assert!(jn["physical"].is_null());
+    let ph = &jp["physical"];
+    let f = |k: &str| ph[k].as_f64().unwrap_or_else(|| panic!("{k}: {ph}"));
+    close(f("torque_nm"), 80.0, "torque_nm");
+    let robust = jp["ranges"]["robust_backlash"].as_array().unwrap();
+    assert_eq!(robust.len(), 1, "{robust:?}");
+    let (lo, hi) = (
+        robust[0]["lo_um"].as_f64().unwrap(),
+        robust[0]["hi_um"].as_f64().unwrap(),
+    );
+    assert!((f("backlash_um") - 0.5 * (lo + hi)).abs() < 1e-9, "{ph}");
+    close(
+        f("dynamic_factor"),
+        f("peak_mesh_force_n") / f("static_mesh_force_n"),
+        "dynamic_factor",
+    );
+    assert!((4500.0..=9000.0).contains(&f("peak_rpm")), "{ph}");
+    assert!(
+        f("contact_margin_um") > 0.0 && f("peak_amp_um") > 0.0,
+        "{ph}"
+    );
 }

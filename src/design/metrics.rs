@@ -73,11 +73,12 @@ pub fn metrics_of(r: &FrequencyResponse, band: &Band) -> Metrics {
         .map(|q| mesh_force_range(&r.model, q.lambda(), q.omega()).1)
         .fold(0.0, f64::max);
     let states = interval_states(std::slice::from_ref(r), band.omega_lo, band.omega_hi);
+    // (Summed from +0: an empty float sum is −0, which would print as "-0".)
     let unsafe_width: f64 = states
         .iter()
         .filter(|(_, _, s)| !s.is_safe())
         .map(|(a, c, _)| c - a)
-        .sum();
+        .fold(0.0, |acc, w| acc + w);
     Metrics {
         peak_amp: peak,
         peak_omega: peak_w,

@@ -81,14 +81,23 @@ impl Verdict {
                         .join(", ")
                 ),
                 (Constraint::PeakAmpMax, Some(l)) => {
-                    format!("peak_amp_max ({:.4} > {l})", v.value)
+                    format!("peak_amp_max ({} > {l})", distinct_from(v.value, l))
                 }
-                (c, Some(l)) => format!("{} ({:.4} < {l})", c.name(), v.value),
+                (c, Some(l)) => format!("{} ({} < {l})", c.name(), distinct_from(v.value, l)),
                 (c, None) => c.name().to_string(),
             })
             .collect::<Vec<_>>()
             .join(", ")
     }
+}
+
+/// `value` with enough decimals (4 to 8) that it does not print as its limit: a fold margin
+/// of 0.009996 against 0.01 reads "0.009996 < 0.01", not "0.0100 < 0.01".
+fn distinct_from(value: f64, limit: f64) -> String {
+    (4..=8)
+        .map(|d| format!("{value:.d$}"))
+        .find(|s| s.parse::<f64>().is_ok_and(|x| x != limit))
+        .unwrap_or_else(|| format!("{value:e}"))
 }
 
 /// Judge the metrics of a design against the constraints.
@@ -135,5 +144,17 @@ pub fn judge(m: &Metrics, c: &Constraints, band: &Band) -> Verdict {
     Verdict {
         safe: v.is_empty(),
         violations: v,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::distinct_from;
+
+    #[test]
+    fn a_violation_never_prints_as_its_limit() {
+        assert_eq!(distinct_from(0.009_997, 0.01), "0.009997");
+        assert_eq!(distinct_from(0.004_2, 0.01), "0.0042");
+        assert_eq!(distinct_from(1.250_03, 1.25), "1.25003");
     }
 }

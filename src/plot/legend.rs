@@ -5,7 +5,7 @@ use plotters::element::{
 };
 use plotters::prelude::DrawingBackend;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters::style::{Color, RGBAColor, RGBColor, BLACK, WHITE};
+use plotters::style::{Color, RGBAColor, RGBColor, TextStyle, BLACK, WHITE};
 
 use super::error::OrRender;
 use super::render::Area;
@@ -88,11 +88,26 @@ pub(super) fn layout<DB: DrawingBackend>(
     let body = if title.trim().is_empty() {
         root.clone()
     } else {
-        root.titled(title, th.title()).or_render()?
+        root.titled(title, fitted_title(root, title, th)?)
+            .or_render()?
     };
     let side_w = side_width(root, entries, extra, th)?;
     let (w, _) = body.dim_in_pixel();
     Ok(body.split_horizontally(w.saturating_sub(side_w)))
+}
+
+/// The title font, made smaller (down to 60 %) when the title is wider than the picture, so that
+/// long titles (a model's whole parameter list) are not cut off.
+fn fitted_title<DB: DrawingBackend>(
+    root: &Area<DB>,
+    title: &str,
+    th: &Theme,
+) -> Result<TextStyle<'static>, PlotError> {
+    let (w, _) = root.dim_in_pixel();
+    let room = w.saturating_sub(2 * th.margin()).max(1) as f64;
+    let (tw, _) = root.estimate_text_size(title, &th.title()).or_render()?;
+    let scale = (room / tw.max(1) as f64).clamp(0.6, 1.0);
+    Ok(th.scaled_title(scale))
 }
 
 /// Draw the legend entries in a box at the top of `area`; entries that do not fit are summarised

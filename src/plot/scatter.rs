@@ -107,14 +107,22 @@ impl Draw for Scatter<'_> {
             curve(&mut chart, pts, pen, Stroke::Solid, &th)?;
         }
         let r = th.off(FRONT_R);
-        let text = th.font(12.5).pos(Pos::new(HPos::Left, VPos::Bottom));
+        // Labels extend away from the nearer side edge, so that none is cut off by the frame.
+        let right = th.font(12.5).pos(Pos::new(HPos::Left, VPos::Bottom));
+        let left = th.font(12.5).pos(Pos::new(HPos::Right, VPos::Bottom));
+        let mid = 0.5 * (self.x.0 + self.x.1);
         chart
             .draw_series(self.front.iter().map(|&i| {
                 let q = &points[i];
+                let (font, dx) = if q.x > mid {
+                    (left.clone(), -(r + 2))
+                } else {
+                    (right.clone(), r + 2)
+                };
                 EmptyElement::at((q.x, q.y))
                     + Circle::new((0, 0), r + 1, WHITE.filled())
                     + Circle::new((0, 0), r, rgb(FRONT_COLOUR).filled())
-                    + Text::new(q.label.clone(), (r + 2, -r), text.clone())
+                    + Text::new(q.label.clone(), (dx, -r), font)
             }))
             .or_render()?;
         draw_legend(&side, &entries, &th)?;

@@ -92,6 +92,10 @@ impl Theme {
     pub(super) fn title(&self) -> TextStyle<'static> {
         self.font(19.0)
     }
+    /// The title font at `scale` × its size.
+    pub(super) fn scaled_title(&self, scale: f64) -> TextStyle<'static> {
+        self.font(19.0 * scale)
+    }
     pub(super) fn axis(&self) -> TextStyle<'static> {
         self.font(15.0)
     }

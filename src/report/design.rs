@@ -109,10 +109,16 @@ pub fn safe_range_json(
         torque_nm: Option<f64>,
         ranges: RangesReport<'a>,
         recommendation: Option<&'a crate::design::recommend::Recommendation>,
+        /// The recommended design in physical units ([`design_physical`]).
+        physical: Option<BTreeMap<&'static str, f64>>,
         binding: Option<&'a crate::design::recommend::Binding>,
         elapsed_ms: f64,
     }
     let u = Units::of(problem);
+    let physical = dec
+        .recommendation
+        .as_ref()
+        .and_then(|r| design_physical(problem, r.b, problem.model.fpm, dec.design.as_ref()));
     to_json(
         "safe_range.json",
         &Report {
@@ -122,10 +128,40 @@ pub fn safe_range_json(
             torque_nm: u.0.map(|s| s.torque_of_fpm(problem.model.fpm)),
             ranges: ranges_report(problem, &dec.ranges, &dec.intervals),
             recommendation: dec.recommendation.as_ref(),
+            physical,
             binding: dec.binding.as_ref(),
             elapsed_ms,
         },
     )
+}
+
+/// A design with backlash `b` at load `fpm` and its deciding-form metrics `judged` in the
+/// designer's units, for a physical pair (`None` otherwise): backlash in µm, the torque, peak
+/// amplitude and contact margin in µm at their pinion speeds, the peak and static mesh forces in
+/// N and the dynamic factor K_v (docs/model.md §11.9).
+pub fn design_physical(
+    problem: &Problem,
+    b: f64,
+    fpm: f64,
+    judged: Option<&crate::design::Judged>,
+) -> Option<BTreeMap<&'static str, f64>> {
+    let s = Units::of(problem).0?;
+    let mut m = BTreeMap::new();
+    m.insert("backlash_um", s.backlash_um_of_b(b));
+    m.insert("torque_nm", s.torque_of_fpm(fpm));
+    m.insert("static_mesh_force_n", s.newton_of(fpm));
+    if let Some(j) = judged {
+        let mt = &j.metrics;
+        m.insert("peak_amp_um", s.um_of(mt.peak_amp));
+        m.insert("peak_rpm", s.rpm_of(mt.peak_omega));
+        m.insert("contact_margin_um", s.um_of(mt.contact_margin));
+        m.insert("contact_rpm", s.rpm_of(mt.contact_omega));
+        m.insert("peak_mesh_force_n", s.newton_of(mt.peak_mesh_force));
+        if let Some(kv) = mt.dynamic_factor {
+            m.insert("dynamic_factor", kv);
+        }
+    }
+    Some(m)
 }
 
 /// The AGMA comparison of ranges.
@@ -283,7 +319,6 @@ pub fn report_json(
         design: &'a DesignConfig,
         model: &'a crate::model::Model,
     }
-    let u = Units::of(problem);
     let dec = out.decision.as_ref();
     let values = |x: &[f64]| -> BTreeMap<&'static str, f64> {
         d.variables
@@ -292,20 +327,20 @@ pub fn report_json(
             .map(|(v, &xi)| (v.param.name(), xi))
             .collect()
     };
-    let physical = u.0.zip(out.recommended.as_ref()).map(|(s, x)| {
-        let mut m = BTreeMap::new();
-        for (v, &xi) in d.variables.iter().zip(x) {
-            match v.param {
-                Param::B => {
-                    m.insert("backlash_um", s.backlash_um_of_b(xi));
-                }
-                Param::Fpm => {
-                    m.insert("torque_nm", s.torque_of_fpm(xi));
-                }
-                _ => {}
-            }
-        }
-        m
+    let physical = out.recommended.as_ref().and_then(|x| {
+        let value = |p: Param, default: f64| {
+            d.variables
+                .iter()
+                .zip(x)
+                .find(|(v, _)| v.param == p)
+                .map_or(default, |(_, &xi)| xi)
+        };
+        design_physical(
+            problem,
+            value(Param::B, problem.model.b),
+            value(Param::Fpm, problem.model.fpm),
+            dec.and_then(|x| x.design.as_ref()),
+        )
     });
     to_json(
         "report.json",

@@ -9,7 +9,7 @@ use super::OutputError;
 use crate::config::Problem;
 use crate::design::confirm::{EndOutcome, TimeCheck};
 use crate::design::optimise::{Outcome, Status};
-use crate::design::pictures::Pictures;
+use crate::design::pictures::{Chart, Pictures};
 use crate::design::{Band, Decision, DesignConfig};
 use crate::plot::{map_plot, map_png, sweep_plot, MapPlot, MarkedPoint, Overlay, Rect};
 use std::fmt::Write as _;
@@ -379,14 +379,20 @@ pub fn design_pictures(
         mp.marked = design_b.map(|b| MarkedPoint {
             x: 0.5 * (band.omega_lo + band.omega_hi),
             y: b,
-            text: format!("design b = {b:.4}"),
+            text: format!("design b = {}", u.b(b)),
         });
         let x = (m.xs[0], m.xs[m.xs.len() - 1]);
         for r in ranges.iter().flat_map(|r| r.robust.iter()) {
             mp.rects.push(Rect {
                 x,
                 y: (r.lo, r.hi),
-                label: format!("robust safe b ∈ [{:.4}, {:.4}]", r.lo, r.hi),
+                label: match u.b_range(r.lo, r.hi) {
+                    Some(um) => format!(
+                        "robust safe b ∈ [{:.4}, {:.4}] ({:.1}–{:.1} µm)",
+                        r.lo, r.hi, um.lo_um, um.hi_um
+                    ),
+                    None => format!("robust safe b ∈ [{:.4}, {:.4}]", r.lo, r.hi),
+                },
             });
         }
         u.map_plot(&mut mp, crate::model::Param::B);
@@ -396,53 +402,63 @@ pub fn design_pictures(
         ));
     }
     if let Some(c) = &p.chart {
-        let mut mp = MapPlot::new(
-            "verdict over b × fpm (AFT over the band, nominal scenario)",
-            "b",
-            "fpm",
-            c.b.clone(),
-            c.load.clone(),
-            c.labels.clone(),
-        );
-        mp.marked = Some(MarkedPoint {
-            x: c.design.0,
-            y: c.design.1,
-            text: format!("design (b = {:.4}, fpm = {:.4})", c.design.0, c.design.1),
-        });
-        if let Some((bx, ly)) = c.tolerance_box {
-            // Without load scatter the box is a line: give it half a cell of height.
-            let cell = (c.load[c.load.len() - 1] - c.load[0]) / (c.load.len().max(2) - 1) as f64;
-            let ly = if ly.1 - ly.0 < 0.25 * cell {
-                (ly.0 - 0.25 * cell, ly.1 + 0.25 * cell)
-            } else {
-                ly
-            };
-            mp.rects.push(Rect {
-                x: bx,
-                y: ly,
-                label: "tolerance box (b ± δb × load scenarios)".into(),
-            });
-        }
-        if let Some(sc) = u.0 {
-            // Backlash in µm, load as pinion torque.
-            let (x, y) = (
-                |b: f64| sc.backlash_um_of_b(b),
-                |f: f64| sc.torque_of_fpm(f),
-            );
-            mp.x = mp.x.iter().map(|&b| x(b)).collect();
-            mp.y = mp.y.iter().map(|&f| y(f)).collect();
-            if let Some(m) = &mut mp.marked {
-                (m.x, m.y) = (x(m.x), y(m.y));
-            }
-            for r in &mut mp.rects {
-                r.x = (x(r.x.0), x(r.x.1));
-                r.y = (y(r.y.0), y(r.y.1));
-            }
-            mp.x_label = format!("backlash (µm, {})", u.measure().unwrap_or_default());
-            mp.y_label = "pinion torque (N·m)".into();
-        }
+        let mp = chart_plot(&u, c);
         let (png, _) = map_plot(&mp, 1100, 800).map_err(plot_err(CHART))?;
         files.push((CHART.to_string(), png));
     }
     Ok(files)
+}
+
+/// The b × fpm verdict chart, in µm and N·m for a physical pair.
+fn chart_plot(u: &Units, c: &Chart) -> MapPlot {
+    let mut mp = MapPlot::new(
+        "verdict over b × fpm (AFT over the band, nominal scenario)",
+        "b",
+        "fpm",
+        c.b.clone(),
+        c.load.clone(),
+        c.labels.clone(),
+    );
+    mp.marked = Some(MarkedPoint {
+        x: c.design.0,
+        y: c.design.1,
+        text: format!(
+            "design (b = {}, fpm = {})",
+            u.b(c.design.0),
+            u.load(c.design.1)
+        ),
+    });
+    if let Some((bx, ly)) = c.tolerance_box {
+        // Without load scatter the box is a line: give it half a cell of height.
+        let cell = (c.load[c.load.len() - 1] - c.load[0]) / (c.load.len().max(2) - 1) as f64;
+        let ly = if ly.1 - ly.0 < 0.25 * cell {
+            (ly.0 - 0.25 * cell, ly.1 + 0.25 * cell)
+        } else {
+            ly
+        };
+        mp.rects.push(Rect {
+            x: bx,
+            y: ly,
+            label: "tolerance box (b ± δb × load scenarios)".into(),
+        });
+    }
+    if let Some(sc) = u.0 {
+        // Backlash in µm, load as pinion torque.
+        let (x, y) = (
+            |b: f64| sc.backlash_um_of_b(b),
+            |f: f64| sc.torque_of_fpm(f),
+        );
+        mp.x = mp.x.iter().map(|&b| x(b)).collect();
+        mp.y = mp.y.iter().map(|&f| y(f)).collect();
+        if let Some(m) = &mut mp.marked {
+            (m.x, m.y) = (x(m.x), y(m.y));
+        }
+        for r in &mut mp.rects {
+            r.x = (x(r.x.0), x(r.x.1));
+            r.y = (y(r.y.0), y(r.y.1));
+        }
+        mp.x_label = format!("backlash (µm, {})", u.measure().unwrap_or_default());
+        mp.y_label = "pinion torque (N·m)".into();
+    }
+    mp
 }

@@ -243,16 +243,11 @@ pub fn pictures(
             title: format!("{}: {my} against {mx}", study.name),
             x_label: mx.clone(),
             y_label: my.clone(),
-            points: pts
-                .iter()
-                .zip(&flags)
-                .map(|((r, x, y), &h)| ScatterPoint {
-                    x: *x,
-                    y: *y,
-                    label: format!("case {}", r.index),
-                    highlighted: h,
-                })
-                .collect(),
+            points: coincident_merged(
+                pts.iter()
+                    .zip(&flags)
+                    .map(|((r, x, y), &h)| (r.index, *x, *y, h)),
+            ),
             front_label: "non-dominated".into(),
         };
         let png = scatter_plot(&p, 1000, 800)
@@ -265,6 +260,36 @@ pub fn pictures(
         ));
     }
     Ok(out)
+}
+
+/// Scatter points, cases at the same point (and marking) drawn once and labelled together
+/// ("cases 0, 1, 2, … (26)"), so that their labels do not overprint.
+fn coincident_merged(cases: impl Iterator<Item = (usize, f64, f64, bool)>) -> Vec<ScatterPoint> {
+    let mut groups: Vec<(f64, f64, bool, Vec<usize>)> = Vec::new();
+    for (i, x, y, h) in cases {
+        match groups.iter_mut().find(|g| g.0 == x && g.1 == y && g.2 == h) {
+            Some(g) => g.3.push(i),
+            None => groups.push((x, y, h, vec![i])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(x, y, highlighted, ids)| {
+            let label = match ids.as_slice() {
+                [i] => format!("case {i}"),
+                [a, b] => format!("cases {a}, {b}"),
+                [a, b, c] => format!("cases {a}, {b}, {c}"),
+                [a, b, c, ..] => format!("cases {a}, {b}, {c}, … ({})", ids.len()),
+                [] => String::new(),
+            };
+            ScatterPoint {
+                x,
+                y,
+                label,
+                highlighted,
+            }
+        })
+        .collect()
 }
 
 enum GridPlot {
@@ -472,4 +497,27 @@ pub fn report_md(
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::coincident_merged;
+
+    #[test]
+    fn coincident_cases_share_one_point_and_label() {
+        let cases = [
+            (0, 1.0, 2.0, true),
+            (1, 1.0, 2.0, true),
+            (2, 0.5, 2.0, false),
+            (3, 1.0, 2.0, true),
+            (4, 1.0, 2.0, true),
+            (5, 1.0, 2.0, false),
+        ];
+        let p = coincident_merged(cases.into_iter());
+        assert_eq!(p.len(), 3);
+        assert_eq!(p[0].label, "cases 0, 1, 3, … (4)");
+        assert!(p[0].highlighted);
+        assert_eq!(p[1].label, "case 2");
+        assert_eq!((p[2].label.as_str(), p[2].highlighted), ("case 5", false));
+    }
 }
