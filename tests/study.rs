@@ -322,3 +322,63 @@ fn cases_are_deterministic_whatever_the_thread_count() {
         assert_eq!((&a.metrics, &a.result), (&b.metrics, &b.result));
     }
 }
+
+/// A study of a physical pair reports backlash in µm and load in N·m beside the
+/// non-dimensional columns; each value follows from the definitions of docs/model.md §11
+/// (b_c = the nominal backlash half-width, so b = 1 is the nominal 100 µm; n1 = 60·Ω·ωn/(2π·z1)).
+#[test]
+fn a_physical_study_reports_micrometres_newton_metres_and_rpm() {
+    let d = temp_dir("physical");
+    let f = d.join("s.toml");
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    std::fs::write(
+        &f,
+        format!(
+            "[study]\nbase = \"{}\"\nanalyses = [\"sweep\", \"safe_range\"]\n\
+             set = [\"design.tolerances={{}}\", \"design.verify_points=3\"]\n\
+             [grid]\n\"gear.torque_nm\" = [60.0]\n\
+             [safe_range]\ngrid = 5\ntol = 1e-2\n",
+            base.display()
+        ),
+    )
+    .unwrap();
+    let study = Study::load(&f).unwrap();
+    let case = &study.cases[0];
+    let rec = run_case(&study, case);
+    assert_eq!(rec.status, CaseStatus::Ok, "{:?}", rec.error);
+    let m = |k: &str| {
+        rec.number(k)
+            .unwrap_or_else(|| panic!("{k}: {:?}", rec.metrics))
+    };
+    let text = |k: &str| rec.metrics[k].as_str().unwrap().to_string();
+    assert_eq!(m("torque_nm"), 60.0, "the torque given comes back");
+    // Nominal backlash 100 µm is b = 1 (the length scale is its half-width).
+    let b = m("recommended_b");
+    assert!((m("recommended_backlash_um") - 100.0 * b).abs() < 1e-9 * 100.0);
+    let scale = |s: String, k: f64| -> Vec<f64> {
+        s.split(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .filter(|t| !t.is_empty())
+            .map(|t| k * t.parse::<f64>().unwrap())
+            .collect()
+    };
+    let (nd, um) = (
+        scale(text("robust_ranges"), 100.0),
+        scale(text("robust_ranges_um"), 1.0),
+    );
+    assert!(!nd.is_empty() && nd.len() == um.len(), "{nd:?} {um:?}");
+    for (a, b) in nd.iter().zip(&um) {
+        assert!(
+            (a - b).abs() < 0.006,
+            "robust ranges in µm: {nd:?} vs {um:?}"
+        );
+    }
+    // Pinion speed of the peak from the mesh natural frequency: f_mesh = z1·n1/60 = Ω·ωn/2π.
+    let s = &case.problem.physical.as_ref().unwrap().conversion.scales;
+    let rpm = 60.0 * m("peak_omega") * s.omega_n_rad_s / (2.0 * std::f64::consts::PI * 15.0);
+    assert!(
+        (m("peak_rpm") - rpm).abs() < 1e-9 * rpm,
+        "{} vs {rpm}",
+        m("peak_rpm")
+    );
+    assert!((m("peak_amp_um") - s.length_scale_um * m("peak_amp")).abs() < 1e-9);
+}

@@ -11,6 +11,7 @@ use crate::design::safe_range::{SafeInterval, SafeRanges};
 use crate::design::{Band, Decision, DesignConfig, Judged};
 use crate::hbm::Form;
 use crate::model::Param;
+use crate::units::scales::tidy;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -125,7 +126,7 @@ pub fn safe_range_json(
             problem: &problem.name,
             band: *band,
             fpm: problem.model.fpm,
-            torque_nm: u.0.map(|s| s.torque_of_fpm(problem.model.fpm)),
+            torque_nm: u.0.map(|s| tidy(s.torque_of_fpm(problem.model.fpm))),
             ranges: ranges_report(problem, &dec.ranges, &dec.intervals),
             recommendation: dec.recommendation.as_ref(),
             physical,
@@ -147,8 +148,8 @@ pub fn design_physical(
 ) -> Option<BTreeMap<&'static str, f64>> {
     let s = Units::of(problem).0?;
     let mut m = BTreeMap::new();
-    m.insert("backlash_um", s.backlash_um_of_b(b));
-    m.insert("torque_nm", s.torque_of_fpm(fpm));
+    m.insert("backlash_um", tidy(s.backlash_um_of_b(b)));
+    m.insert("torque_nm", tidy(s.torque_of_fpm(fpm)));
     m.insert("static_mesh_force_n", s.newton_of(fpm));
     if let Some(j) = judged {
         let mt = &j.metrics;

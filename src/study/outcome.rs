@@ -21,6 +21,8 @@ pub fn analysis_metrics(a: Analysis) -> &'static [&'static str] {
             "contact_margin",
             "fold_margin",
             "dynamic_factor",
+            "peak_amp_um",
+            "peak_rpm",
         ],
         Analysis::SafeRange => &[
             "safe_ranges",
@@ -33,6 +35,8 @@ pub fn analysis_metrics(a: Analysis) -> &'static [&'static str] {
             "sweeps",
             "recommended_backlash_um",
             "torque_nm",
+            "safe_ranges_um",
+            "robust_ranges_um",
         ],
         Analysis::Optimise => &["status", "objective"],
     }

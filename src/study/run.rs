@@ -6,6 +6,7 @@ use super::{Analysis, Case, Study};
 use crate::design::optimise::default_b_range;
 use crate::design::{decide, metrics_of, optimise, DesignConfig, Proposal, Status};
 use crate::response::sweep;
+use crate::units::scales::tidy;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -52,9 +53,10 @@ fn num(v: f64) -> Value {
     }
 }
 
-fn intervals_text(v: &[(f64, f64)]) -> String {
+/// Intervals as text, `decimals` after the point (5 for b, 2 for µm).
+fn intervals_text(v: &[(f64, f64)], decimals: usize) -> String {
     v.iter()
-        .map(|(a, b)| format!("[{a:.5}, {b:.5}]"))
+        .map(|(a, b)| format!("[{a:.decimals$}, {b:.decimals$}]"))
         .collect::<Vec<_>>()
         .join("; ")
 }
@@ -131,7 +133,7 @@ fn sweep_case(case: &Case, m: &mut BTreeMap<String, Value>) -> Result<Value, Fai
     let r = sweep(&p.model, &p.sweep).map_err(|e| e.to_string())?;
     m.insert("folds".into(), json!(r.folds.len()));
     let jumps: Vec<(f64, f64)> = r.jumps.iter().map(|j| (j.omega_lo, j.omega_hi)).collect();
-    m.insert("jumps".into(), json!(intervals_text(&jumps)));
+    m.insert("jumps".into(), json!(intervals_text(&jumps, 5)));
     m.insert("peak_amp".into(), num(r.peak.map_or(0.0, |q| q.lambda_amp)));
     m.insert(
         "peak_omega".into(),
@@ -144,6 +146,11 @@ fn sweep_case(case: &Case, m: &mut BTreeMap<String, Value>) -> Result<Value, Fai
         .map(|i| format!("I={} [{:.5}, {:.5}]", i.index, i.omega_lo, i.omega_hi))
         .collect();
     m.insert("impact_intervals".into(), json!(impacts.join("; ")));
+    if let (Some(phys), Some(q)) = (&p.physical, r.peak) {
+        let s = &phys.conversion.scales;
+        m.insert("peak_amp_um".into(), num(s.um_of(q.lambda_amp)));
+        m.insert("peak_rpm".into(), num(s.rpm_of(q.omega)));
+    }
     if let Some(band) = &p.operating {
         let met = metrics_of(&r, band);
         let states: Vec<String> = met
@@ -207,8 +214,8 @@ fn safe_range_case(
     let r = &dec.ranges;
     let safe: Vec<(f64, f64)> = r.safe.iter().map(|s| (s.lo, s.hi)).collect();
     let robust: Vec<(f64, f64)> = r.robust.iter().map(|s| (s.lo, s.hi)).collect();
-    m.insert("safe_ranges".into(), json!(intervals_text(&safe)));
-    m.insert("robust_ranges".into(), json!(intervals_text(&robust)));
+    m.insert("safe_ranges".into(), json!(intervals_text(&safe, 5)));
+    m.insert("robust_ranges".into(), json!(intervals_text(&robust, 5)));
     m.insert(
         "robust_width".into(),
         num(r.widest_robust().map_or(0.0, |w| w.hi - w.lo)),
@@ -239,9 +246,18 @@ fn safe_range_case(
         let s = &phys.conversion.scales;
         m.insert(
             "recommended_backlash_um".into(),
-            rec.map_or(Value::Null, |x| num(s.backlash_um_of_b(x.b))),
+            rec.map_or(Value::Null, |x| num(tidy(s.backlash_um_of_b(x.b)))),
         );
-        m.insert("torque_nm".into(), num(s.torque_of_fpm(p.model.fpm)));
+        m.insert("torque_nm".into(), num(tidy(s.torque_of_fpm(p.model.fpm))));
+        let um = |v: &[(f64, f64)]| {
+            let v: Vec<(f64, f64)> = v
+                .iter()
+                .map(|&(lo, hi)| (s.backlash_um_of_b(lo), s.backlash_um_of_b(hi)))
+                .collect();
+            json!(intervals_text(&v, 2))
+        };
+        m.insert("safe_ranges_um".into(), um(&safe));
+        m.insert("robust_ranges_um".into(), um(&robust));
     }
     let value = serde_json::to_value(&dec).map_err(|e| e.to_string())?;
     // A sweep that failed was counted unsafe: the ranges cannot be trusted, the case failed.

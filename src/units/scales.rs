@@ -225,3 +225,28 @@ impl Scales {
         2.0 * xi_h * self.equivalent_mass_kg * self.omega_n_rad_s
     }
 }
+
+/// `x` rounded to 12 significant digits, for physical values written back to the user: a
+/// torque given as 80 N·m comes back through fpm as 80.00000000000001 N·m; the round-off
+/// below 1e-12 relative carries no information (docs/model.md §11).
+pub fn tidy(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let digits = 11 - x.abs().log10().floor() as i32;
+    let p = 10f64.powi(digits.clamp(-300, 300));
+    (x * p).round() / p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tidy;
+
+    #[test]
+    fn tidy_removes_round_off_only() {
+        assert_eq!(tidy(80.000_000_000_000_01), 80.0);
+        assert_eq!(tidy(-0.003_141_592_653_589_79), -0.003_141_592_653_59);
+        assert_eq!(tidy(123_456.789_012_345), 123_456.789_012);
+        assert_eq!(tidy(0.0), 0.0);
+    }
+}
