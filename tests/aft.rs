@@ -456,3 +456,61 @@ fn truncated_hill_matrix_agrees_with_the_full_one() {
         );
     }
 }
+
+/// A crease of the sampled AFT residual can stall the continuation (docs/model.md §4.5): for
+/// this pair the branch at N = 512 reaches a corner near Ω = 0.6704 where the tangent turns 79°
+/// however short the step. The sweep then traces the branch on a grid twice as fine and says
+/// so; the answer is the N = 1024 sweep's, and its jumps are those of N = 2048 (the converged
+/// ones) up to the sampling ripples narrower than 1e-4.
+#[test]
+fn a_stall_at_a_crease_is_traced_on_a_finer_time_grid() {
+    let p = common::paper_with(&[
+        "model.b=0.48",
+        "model.alpha=0.3",
+        "model.fe=0.2",
+        "model.fpm=0.8",
+    ]);
+    let cfg = |samples| SweepConfig {
+        form: Form::Aft {
+            harmonics: 9,
+            samples,
+        },
+        ..p.sweep.clone()
+    };
+    // The premise: on 512 samples the continuation alone stalls there.
+    let err = trace_branch(&p.model, &cfg(512)).expect_err("a stall");
+    assert!(
+        err.to_string().contains("stalled at parameter 0.670"),
+        "{err}"
+    );
+    let r = sweep(&p.model, &cfg(512)).expect("traced on a finer grid");
+    let f = r.stats.refined_samples.expect("reported");
+    assert_eq!(f.samples, 512);
+    assert!((f.stalled_at - 0.6704).abs() < 1e-3, "{}", f.stalled_at);
+    assert_eq!(
+        r.form,
+        Form::Aft {
+            harmonics: 9,
+            samples: 1024
+        }
+    );
+    let direct = sweep(&p.model, &cfg(1024)).unwrap();
+    assert_eq!(direct.stats.refined_samples, None);
+    assert_eq!(r.jumps, direct.jumps);
+    let wide = |r: &gearopt::response::FrequencyResponse| -> Vec<(f64, f64)> {
+        r.jumps
+            .iter()
+            .filter(|j| j.omega_hi - j.omega_lo > 1e-4)
+            .map(|j| (j.omega_lo, j.omega_hi))
+            .collect()
+    };
+    let fine = sweep(&p.model, &cfg(2048)).unwrap();
+    let (a, b) = (wide(&r), wide(&fine));
+    assert_eq!(a.len(), b.len(), "{a:?} vs {b:?}");
+    for (x, y) in a.iter().zip(&b) {
+        assert!(
+            (x.0 - y.0).abs() < 1e-4 && (x.1 - y.1).abs() < 1e-4,
+            "{a:?} vs {b:?}"
+        );
+    }
+}

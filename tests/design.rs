@@ -152,6 +152,7 @@ fn paper_safe_range_agrees_with_time_integration_and_the_first_order_range_is_an
         grid: 41,
         tol: 1e-4,
         b_tolerance: 0.0,
+        refined: Default::default(),
     }
     .solve();
     let first = &df.safe[0];

@@ -69,6 +69,7 @@ pub fn decide(p: &Proposal, sweep: &SweepConfig, band: &Band, d: &DesignConfig) 
         grid: d.safe_grid,
         tol: d.safe_tol,
         b_tolerance: d.tolerances.b,
+        refined: Default::default(),
     };
     let ranges = problem.solve();
     let objective_at = |b: f64| {

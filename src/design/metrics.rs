@@ -7,7 +7,8 @@ use crate::hbm::mesh_force_range;
 use crate::impact::Impact;
 use crate::model::Model;
 use crate::response::{
-    interval_states, segment_stable, sweep, FrequencyResponse, SweepConfig, SweepError,
+    interval_states, segment_stable, sweep, FrequencyResponse, RefinedSamples, SweepConfig,
+    SweepError,
 };
 use serde::Serialize;
 
@@ -40,6 +41,9 @@ pub struct Metrics {
     pub unsafe_width: f64,
     /// The states present in the band with their Ω-intervals.
     pub band_states: Vec<(f64, f64, String)>,
+    /// Set when the sweep stalled on the configured AFT time grid and was traced on a finer
+    /// one (docs/model.md §4.5).
+    pub refined_samples: Option<RefinedSamples>,
 }
 
 /// Metrics of `r` over `band`.
@@ -96,6 +100,7 @@ pub fn metrics_of(r: &FrequencyResponse, band: &Band) -> Metrics {
             .into_iter()
             .map(|(a, c, s)| (a, c, s.label()))
             .collect(),
+        refined_samples: r.stats.refined_samples,
     }
 }
 

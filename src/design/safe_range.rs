@@ -112,9 +112,22 @@ pub struct SafeRanges {
     pub evaluations: usize,
     /// Evaluations that failed: counted unsafe.
     pub failures: Vec<Failure>,
+    /// Evaluations whose AFT continuation stalled on the configured time grid and that were
+    /// decided on a finer one (docs/model.md §4.5), by scenario and b.
+    pub refined: Vec<Refined>,
     /// When no b is safe: the scenario in which the last safe b were lost, and the constraints
     /// violated at its evaluations (with how many evaluations violated each).
     pub emptied_by: Option<Emptied>,
+}
+
+/// An evaluation decided on a finer AFT time grid after a stall.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Refined {
+    pub b: f64,
+    pub scenario: String,
+    /// Where the continuation stalled on the configured grid, and that grid's samples.
+    pub stalled_at: f64,
+    pub samples: usize,
 }
 
 /// An evaluation that failed (its sweep), counted unsafe.
@@ -163,6 +176,9 @@ pub struct RangeProblem<'a> {
     pub grid: usize,
     pub tol: f64,
     pub b_tolerance: f64,
+    /// The evaluations refined so far (filled by [`RangeProblem::solve`]; evaluations run in
+    /// parallel, hence the lock).
+    pub refined: std::sync::Mutex<Vec<Refined>>,
 }
 
 /// One evaluation of b in a scenario: the judgement, or the error (unsafe).
@@ -171,7 +187,18 @@ type Eval = Result<Judged, String>;
 impl RangeProblem<'_> {
     fn eval(&self, scenario: usize, b: f64) -> Eval {
         let m = self.scenarios[scenario].apply(&self.model.with(Param::B, b));
-        self.judge.judge(&m, self.form).map_err(|e| e.to_string())
+        let j = self.judge.judge(&m, self.form).map_err(|e| e.to_string())?;
+        if let Some(r) = j.metrics.refined_samples {
+            if let Ok(mut v) = self.refined.lock() {
+                v.push(Refined {
+                    b,
+                    scenario: self.scenarios[scenario].name.clone(),
+                    stalled_at: r.stalled_at,
+                    samples: r.samples,
+                });
+            }
+        }
+        Ok(j)
     }
 
     /// The safe and robust ranges.
@@ -229,8 +256,18 @@ impl RangeProblem<'_> {
             scan,
             evaluations,
             failures,
+            refined: self.refined_in_order(),
             emptied_by,
         }
+    }
+
+    /// The refined evaluations in a deterministic order (they were recorded as the parallel
+    /// evaluations finished), each once.
+    fn refined_in_order(&self) -> Vec<Refined> {
+        let mut v = self.refined.lock().map(|v| v.clone()).unwrap_or_default();
+        v.sort_by(|a, b| a.scenario.cmp(&b.scenario).then(a.b.total_cmp(&b.b)));
+        v.dedup_by(|a, b| a.scenario == b.scenario && a.b == b.b);
+        v
     }
 
     /// Why scenario k left nothing: the constraints its scan points violated.

@@ -60,6 +60,7 @@ struct RangesReport<'a> {
     agma: Option<super::units::AgmaComparison>,
     evaluations: usize,
     failures: &'a [crate::design::safe_range::Failure],
+    refined: &'a [crate::design::safe_range::Refined],
 }
 
 fn ranges_report<'a>(
@@ -92,6 +93,7 @@ fn ranges_report<'a>(
         time_domain: checks,
         evaluations: r.evaluations,
         failures: &r.failures,
+        refined: &r.refined,
     }
 }
 
@@ -208,6 +210,18 @@ pub fn ranges_text(problem: &Problem, dec: &Decision) -> String {
     }
     if let Some(a) = agma_of(problem, r) {
         let _ = writeln!(s, "  {}", a.note);
+    }
+    if let Some(first) = r.refined.first() {
+        let _ = writeln!(
+            s,
+            "  {} of {} sweeps stalled on {} AFT samples per period (a crease of the sampled \
+             residual, first at Ω = {:.6}, b = {}) and were decided on a finer time grid",
+            r.refined.len(),
+            r.evaluations,
+            first.samples,
+            first.stalled_at,
+            u.b(first.b)
+        );
     }
     s
 }

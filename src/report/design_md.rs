@@ -213,6 +213,27 @@ fn ranges_md(s: &mut String, dec: &Decision, u: Units) {
          An interval narrower than the spacing can be missed.",
         r.tol, r.grid, r.grid_spacing, r.evaluations
     );
+    if !r.refined.is_empty() {
+        let at: Vec<String> = r
+            .refined
+            .iter()
+            .map(|f| {
+                format!(
+                    "b = {:.5} ({}, stalled at Ω = {:.6})",
+                    f.b, f.scenario, f.stalled_at
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "
+{} of these sweeps stalled on {} AFT samples per period (a crease of the sampled \
+             residual, docs/model.md §4.5) and were decided on a finer time grid: {}.",
+            r.refined.len(),
+            r.refined[0].samples,
+            at.join(", ")
+        );
+    }
     for c in &dec.intervals {
         for e in &c.ends {
             let (kind, text) = match &e.outcome {

@@ -444,6 +444,14 @@ pub fn sweep_text(problem: &Problem, r: &FrequencyResponse, elapsed_ms: f64) -> 
                 .collect()
         )
     );
+    if let (Some(f), Form::Aft { samples, .. }) = (r.stats.refined_samples, r.form) {
+        let _ = writeln!(
+            s,
+            "  note:         the continuation stalled at Ω = {:.6} on {} samples per period \
+             (a crease of the sampled residual); traced on {samples} samples",
+            f.stalled_at, f.samples
+        );
+    }
     if r.stats.hill_inconsistent > 0 {
         let _ = writeln!(
             s,

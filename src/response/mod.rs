@@ -178,6 +178,16 @@ pub struct SweepStats {
     pub hill_continued: usize,
     /// Runs of continued exponents that disagreed with the dense check and were recomputed.
     pub hill_runs_redone: usize,
+    /// Set when the AFT continuation stalled on the configured time grid and the response is
+    /// the one traced on a finer grid (its samples are in [`FrequencyResponse::form`]).
+    pub refined_samples: Option<RefinedSamples>,
+}
+
+/// Where an AFT continuation stalled, and on how many samples per period.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RefinedSamples {
+    pub stalled_at: f64,
+    pub samples: usize,
 }
 
 /// The result of [`sweep`].
@@ -216,13 +226,64 @@ pub enum SweepError {
     },
     #[error(transparent)]
     Stability(#[from] StabilityError),
+    #[error("{source}; tried again with {tried:?} AFT samples per period, which stalled too")]
+    Stalled {
+        source: Box<SweepError>,
+        tried: Vec<usize>,
+    },
 }
 
 /// Trace the frequency response of `model` (docs/model.md §4): start from the contact solution at
 /// Ω_min, continue through every fold to Ω_max, analyse every point, locate events.
+///
+/// An AFT continuation that stalls (the step shrinks below ds_min at a crease of the sampled
+/// residual) is run again on a time grid 2 and then 4 times finer (docs/model.md §4.5); the
+/// result says so in [`SweepStats::refined_samples`], and the error lists what was tried.
 pub fn sweep(model: &Model, cfg: &SweepConfig) -> Result<FrequencyResponse, SweepError> {
-    let (mut sys, x) = start_solution(model, cfg)?;
-    sweep_from(&mut sys, &x, cfg.omega_min, 1.0, cfg)
+    let once = |cfg: &SweepConfig| {
+        let (mut sys, x) = start_solution(model, cfg)?;
+        sweep_from(&mut sys, &x, cfg.omega_min, 1.0, cfg)
+    };
+    let first = once(cfg);
+    let Form::Aft { harmonics, samples } = cfg.form else {
+        return first;
+    };
+    let stall = |r: &Result<FrequencyResponse, SweepError>| match r {
+        Err(SweepError::Continuation {
+            source: continuation::ContinuationError::StepTooSmall { param, .. },
+            ..
+        }) => Some(*param),
+        _ => None,
+    };
+    let (Some(omega), Err(first_error)) = (stall(&first), &first) else {
+        return first;
+    };
+    let mut tried = Vec::new();
+    for factor in [2, 4] {
+        let n = factor * samples;
+        tried.push(n);
+        let finer = SweepConfig {
+            form: Form::Aft {
+                harmonics,
+                samples: n,
+            },
+            ..cfg.clone()
+        };
+        let r = once(&finer);
+        if stall(&r).is_none() {
+            return r.map(|mut r| {
+                r.stats.refined_samples = Some(RefinedSamples {
+                    stalled_at: omega,
+                    samples,
+                });
+                r
+            });
+        }
+    }
+    Err(SweepError::Stalled {
+        source: Box::new(first_error.clone()),
+        tried,
+    })
 }
 
 /// The system and the contact solution at Ω_min, the start of [`sweep`].

@@ -56,6 +56,7 @@ pub(super) fn summarise(
         unlocated_events: 0,
         hill_continued: 0,
         hill_runs_redone: 0,
+        refined_samples: None,
     };
     FrequencyResponse {
         model: model.clone(),
