@@ -551,7 +551,42 @@ fn safe_range_prints_and_writes_intervals() {
     assert!(!j["ranges"]["time_domain"].as_array().unwrap().is_empty());
     // The error names the flag as typed (not the key it sets).
     let (ok, _, err) = run(&["safe-range", p.to_str().unwrap(), "--b-range", "2,1"]);
-    assert!(!ok && err.contains("--b-range 2,1"), "{err}");
+    assert!(
+        !ok && err.contains("--b-range 2,1") && err.contains("0 < LO < HI"),
+        "{err}"
+    );
+    // Negative numbers reach the range check (not clap's "unexpected argument").
+    for (flag, v) in [("--tol", "-1"), ("--grid", "-5")] {
+        let (ok, _, err) = run(&["safe-range", p.to_str().unwrap(), flag, v]);
+        assert!(
+            !ok && err.contains(flag) && !err.contains("unexpected argument"),
+            "{err}"
+        );
+    }
+    // Without static load there is no contact solution at Ω_min: every deciding sweep fails,
+    // so the ranges written cannot be trusted and the exit code says so.
+    let out = d.join("unloaded");
+    let r = gearopt()
+        .args([
+            "safe-range",
+            p.to_str().unwrap(),
+            "--fpm",
+            "0",
+            "--grid",
+            "3",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("3 of 3 deciding sweeps failed") && err.contains("Ω = 0.05"),
+        "{err}"
+    );
+    assert!(out.join("safe_range.json").exists());
 }
 
 #[test]

@@ -382,3 +382,43 @@ fn a_physical_study_reports_micrometres_newton_metres_and_rpm() {
     );
     assert!((m("peak_amp_um") - s.length_scale_um * m("peak_amp")).abs() < 1e-9);
 }
+
+/// The table's columns are unique whatever the analyses (the optimise status is not the case
+/// status), and a key a listed case does not set shows the base problem's value.
+#[test]
+fn columns_are_unique_and_unset_keys_show_the_base_value() {
+    let d = temp_dir("columns");
+    let f = d.join("s.toml");
+    std::fs::write(
+        &f,
+        format!(
+            "[study]\nbase = \"{}\"\nanalyses = [\"sweep\", \"safe_range\", \"optimise\"]\n\
+             [[cases]]\n\"model.alpha\" = 0.1\n[[cases]]\n\"model.fpv\" = 0.05\n",
+            paper().display()
+        ),
+    )
+    .unwrap();
+    let study = Study::load(&f).unwrap();
+    let cols = gearopt::report::study::columns(&study);
+    let mut sorted = cols.clone();
+    sorted.sort();
+    sorted.dedup();
+    assert_eq!(sorted.len(), cols.len(), "{cols:?}");
+    assert!(cols.contains(&"opt_status".to_string()));
+    // paper.toml: alpha = 0.2, fpv = 0.
+    assert_eq!(study.base_values["model.alpha"], serde_json::json!(0.2));
+    assert_eq!(study.base_values["model.fpv"], serde_json::json!(0.0));
+    let v = &study.cases[1].values;
+    let json: Vec<(String, serde_json::Value)> = v
+        .iter()
+        .map(|(k, x)| (k.clone(), serde_json::to_value(x).unwrap()))
+        .collect();
+    assert_eq!(
+        study.value_of(&json, "model.alpha"),
+        Some(&serde_json::json!(0.2))
+    );
+    assert_eq!(
+        study.value_of(&json, "model.fpv"),
+        Some(&serde_json::json!(0.05))
+    );
+}

@@ -60,7 +60,7 @@ pub fn csv_header(study: &Study) -> String {
 pub fn csv_line(study: &Study, r: &CaseRecord) -> String {
     let mut cells = vec![r.index.to_string(), r.id.clone()];
     for k in &study.keys {
-        cells.push(field(r.values.iter().find(|(x, _)| x == k).map(|(_, v)| v)));
+        cells.push(field(study.value_of(&r.values, k)));
     }
     let n_fixed = 2 + study.keys.len();
     for c in &columns(study)[n_fixed..] {
@@ -111,7 +111,7 @@ pub fn main_metric(study: &Study) -> String {
     } else if study.analyses.contains(&Analysis::Sweep) {
         "peak_amp".into()
     } else {
-        "objective".into()
+        "opt_objective".into()
     }
 }
 
@@ -305,12 +305,7 @@ fn grid_plots(study: &Study, records: &[CaseRecord]) -> Vec<(String, GridPlot)> 
         None if study.keys.len() >= 2 => [study.keys[0].clone(), study.keys[1].clone()],
         None => return Vec::new(),
     };
-    let value = |r: &CaseRecord, k: &str| {
-        r.values
-            .iter()
-            .find(|(x, _)| x == k)
-            .and_then(|(_, v)| v.as_f64())
-    };
+    let value = |r: &CaseRecord, k: &str| study.value_of(&r.values, k).and_then(|v| v.as_f64());
     let axis = |k: &str| {
         let mut v: Vec<f64> = records.iter().filter_map(|r| value(r, k)).collect();
         v.sort_by(f64::total_cmp);
@@ -330,12 +325,8 @@ fn grid_plots(study: &Study, records: &[CaseRecord]) -> Vec<(String, GridPlot)> 
         others
             .iter()
             .map(|k| {
-                let v = r
-                    .values
-                    .iter()
-                    .find(|(x, _)| x == *k)
-                    .map(|(_, v)| v.to_string());
-                format!("{k} = {}", v.unwrap_or_default())
+                let v = study.value_of(&r.values, k).map(|v| v.to_string());
+                format!("{k} = {}", v.unwrap_or_else(|| "default".into()))
             })
             .collect()
     };
@@ -412,7 +403,7 @@ pub fn report_md(
 ) -> String {
     let metric = main_metric(study);
     let mut s = format!(
-        "# gearopt study: {}\n\n{} cases ({} varied key(s): {}), analyses {:?}; {} recorded, {} \
+        "# gearopt study: {}\n\n{} cases ({} varied key(s): {}), analyses {}; {} recorded, {} \
          failed, {} missing{}; {:.1} s.\n\nEvery safe range and recommendation is decided by the \
          multi-harmonic form with the same definition of safe as `gearopt safe-range` and \
          `optimise` (docs/model.md §12).\n",
@@ -420,7 +411,12 @@ pub fn report_md(
         c.expected,
         study.keys.len(),
         study.keys.join(", "),
-        study.analyses,
+        study
+            .analyses
+            .iter()
+            .map(|a| a.name())
+            .collect::<Vec<_>>()
+            .join(", "),
         c.recorded,
         c.failed,
         c.missing.len(),
@@ -437,7 +433,7 @@ pub fn report_md(
         "robust_width",
         "peak_amp",
         "band_state",
-        "status",
+        "opt_status",
     ]
     .into_iter()
     .filter(|m| metric_names(&study.analyses).contains(m) && *m != metric)
@@ -459,11 +455,10 @@ pub fn report_md(
             .keys
             .iter()
             .map(|k| {
-                r.values
-                    .iter()
-                    .find(|(x, _)| x == k)
-                    .map(|(_, v)| v.to_string())
-                    .unwrap_or_default()
+                study
+                    .value_of(&r.values, k)
+                    .map(|v| v.to_string())
+                    .unwrap_or_else(|| "default".into())
             })
             .collect();
         let cell = |m: &str| match r.metrics.get(m) {

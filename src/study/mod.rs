@@ -156,6 +156,45 @@ pub struct Study {
     pub settings_hash: String,
     /// Hash of the study file and the base problem's text: a changed study is detected.
     pub fingerprint: String,
+    /// The value of each varied key in the base problem with the study's `set` applied, for
+    /// cases that do not set it (absent where neither does: the key's default applies).
+    pub base_values: BTreeMap<String, serde_json::Value>,
+}
+
+/// The values of `keys` in the base problem's text with `sets` applied (later sets win).
+fn base_values(
+    base_src: &str,
+    sets: &[Override],
+    keys: &[String],
+) -> BTreeMap<String, serde_json::Value> {
+    let table: toml::Table = toml::from_str(base_src).unwrap_or_default();
+    keys.iter()
+        .filter_map(|k| {
+            let set = sets.iter().rev().find(|o| &o.key == k).map(|o| &o.value);
+            let in_base = || {
+                let mut parts = k.split('.');
+                let first = table.get(parts.next()?)?;
+                parts.try_fold(first, |v, p| v.get(p))
+            };
+            let v = set.or_else(in_base)?;
+            Some((k.clone(), serde_json::to_value(v).ok()?))
+        })
+        .collect()
+}
+
+impl Study {
+    /// The value of `key` for a case with `values`: its own, else the base problem's.
+    pub fn value_of<'a>(
+        &'a self,
+        values: &'a [(String, serde_json::Value)],
+        key: &str,
+    ) -> Option<&'a serde_json::Value> {
+        values
+            .iter()
+            .find(|(x, _)| x == key)
+            .map(|(_, v)| v)
+            .or_else(|| self.base_values.get(key))
+    }
 }
 
 /// A study-file error, naming the file, the key or the case.
@@ -314,7 +353,9 @@ impl Study {
             &settings_hash,
             &fname,
         )?;
+        let base_values = base_values(&base_src, &sets, &keys);
         let study = Study {
+            base_values,
             name,
             file: file.to_path_buf(),
             analyses,
@@ -390,7 +431,7 @@ impl Study {
             ov.extend(v.iter().map(|(k, x)| Override {
                 key: k.clone(),
                 value: x.clone(),
-                origin: format!("case {index}: {k} = {x}"),
+                origin: "value from the study".into(),
                 flag: false,
             }));
             let describe = v

@@ -38,7 +38,7 @@ pub fn analysis_metrics(a: Analysis) -> &'static [&'static str] {
             "safe_ranges_um",
             "robust_ranges_um",
         ],
-        Analysis::Optimise => &["status", "objective"],
+        Analysis::Optimise => &["opt_status", "opt_objective"],
     }
 }
 

@@ -287,7 +287,7 @@ fn optimise_case(
     let d = design_of(study, case);
     let out = optimise(&p.model, &p.sweep, &band, &d, &|_| {})?;
     m.insert(
-        "status".into(),
+        "opt_status".into(),
         json!(match out.status {
             Status::Recommended => "recommended",
             Status::Unverified => "unverified",
@@ -302,7 +302,7 @@ fn optimise_case(
         .as_ref()
         .and_then(|x| x.design.as_ref())
         .map(|j| j.objective);
-    m.insert("objective".into(), obj.map_or(Value::Null, num));
+    m.insert("opt_objective".into(), obj.map_or(Value::Null, num));
     Ok(serde_json::to_value(&out).map_err(|e| e.to_string())?)
 }
 

@@ -75,7 +75,8 @@ pub enum Command {
     /// each case finishes (a rerun resumes; a changed study is refused unless --force), shards
     /// of a Slurm job array; `gearopt study merge` joins shard outputs.
     ///
-    /// Writes DIR/results.csv, DIR/results.jsonl, DIR/summary.json, DIR/report.md and pictures.
+    /// Writes DIR/results.csv, DIR/results.jsonl, DIR/summary.json, DIR/report.md, pictures and
+    /// DIR/study.json (what ran into the folder, for resume and merge).
     Study(study::StudyArgs),
 }
 
@@ -122,10 +123,10 @@ pub struct SolveArgs {
     #[arg(long, value_enum)]
     pub method: Option<MethodArg>,
     /// Number of harmonics for --method aft (overrides sweep.harmonics; 1..=32).
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", allow_negative_numbers = true)]
     pub harmonics: Option<usize>,
     /// AFT time samples per period, a power of two (overrides sweep.samples).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub samples: Option<usize>,
 }
 
@@ -137,7 +138,7 @@ pub struct SweepArgs {
     pub solve: SolveArgs,
     /// After the sweep, integrate in time from N harmonic-balance solutions spread over the
     /// stable parts of the branch and compare (writes DIR/validation.csv).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub validate: Option<usize>,
 }
 

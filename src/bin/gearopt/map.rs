@@ -30,7 +30,7 @@ pub struct MapArgs {
     #[arg(long, value_name = "NXxNY")]
     pub grid: Option<String>,
     /// Extra starts per row for isolated branches, 0 to disable (overrides map.extra_starts).
-    #[arg(long = "extra-starts", value_name = "K")]
+    #[arg(long = "extra-starts", value_name = "K", allow_negative_numbers = true)]
     pub extra_starts: Option<usize>,
 }
 

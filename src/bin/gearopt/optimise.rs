@@ -20,7 +20,7 @@ pub struct OptimiseArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
     /// Seed of the global search (overrides design.seed); equal seeds give equal results.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub seed: Option<u64>,
 }
 
@@ -35,10 +35,10 @@ pub struct SafeRangeArgs {
     #[arg(long = "b-range", value_name = "LO,HI", allow_hyphen_values = true)]
     pub b_range: Option<String>,
     /// Scan points (overrides design.safe_grid).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub grid: Option<usize>,
     /// Bisection tolerance of the boundaries (overrides design.safe_tol).
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
     pub tol: Option<f64>,
 }
 
@@ -66,6 +66,11 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
         ));
     }
     if let Some(r) = &a.b_range {
+        let ends: Vec<Option<f64>> = r.split(',').map(|x| x.trim().parse().ok()).collect();
+        match ends[..] {
+            [Some(lo), Some(hi)] if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi => {}
+            _ => bail!("--b-range {r}: must be LO,HI with 0 < LO < HI (finite numbers)"),
+        }
         extra.push(range_flag("--b-range", r, "map.y_range")?);
         // Validated as a b range by the map section's rules.
         extra.push(Override::flag("--b-range", r, "map.param", "b".into()));
@@ -120,7 +125,25 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
         );
         println!("wrote {}", dir.join("safe_range.json").display());
     }
-    Ok(0)
+    Ok(if failed_sweeps(&dec.ranges) { 1 } else { 0 })
+}
+
+/// A failed sweep was counted unsafe, so the ranges written cannot be trusted (a study counts
+/// the case failed): say so on stderr; whether any failed.
+fn failed_sweeps(r: &gearopt::design::safe_range::SafeRanges) -> bool {
+    let Some(f) = r.failures.first() else {
+        return false;
+    };
+    eprintln!(
+        "error: {} of {} deciding sweeps failed (counted unsafe, so the ranges cannot be \
+         trusted); first at b = {} ({}): {}",
+        r.failures.len(),
+        r.evaluations,
+        f.b,
+        f.scenario,
+        f.error
+    );
+    true
 }
 
 /// A spinner with a message (hidden with --quiet).
@@ -199,6 +222,13 @@ pub fn run_optimise(a: &OptimiseArgs) -> Result<i32> {
             dir.display(),
             names.join(", ")
         );
+    }
+    if out
+        .decision
+        .as_ref()
+        .is_some_and(|d| failed_sweeps(&d.ranges))
+    {
+        return Ok(1);
     }
     Ok(if out.status == Status::Recommended {
         0

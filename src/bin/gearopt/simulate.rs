@@ -21,25 +21,45 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub omega: Option<f64>,
     /// Periods of the steady state written to time.csv.
-    #[arg(long, value_name = "N", default_value_t = 4)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 4,
+        allow_negative_numbers = true
+    )]
     pub periods: usize,
     /// Samples per period in time.csv.
-    #[arg(long = "samples-per-period", value_name = "M", default_value_t = 128)]
+    #[arg(
+        long = "samples-per-period",
+        value_name = "M",
+        default_value_t = 128,
+        allow_negative_numbers = true
+    )]
     pub samples_per_period: usize,
     /// Periods of the stroboscopic (Poincaré) section written to poincare.csv.
-    #[arg(long = "poincare-periods", value_name = "N", default_value_t = 128)]
+    #[arg(
+        long = "poincare-periods",
+        value_name = "N",
+        default_value_t = 128,
+        allow_negative_numbers = true
+    )]
     pub poincare_periods: usize,
     /// Start from harmonic-balance solution K at Ω (0-based, in branch order; a sweep of the
     /// problem is run first and its solutions at Ω are listed) instead of the static contact
     /// state. Without K: the first.
-    #[arg(long = "from-branch", value_name = "K", num_args = 0..=1, default_missing_value = "0")]
+    #[arg(long = "from-branch", value_name = "K", num_args = 0..=1, default_missing_value = "0", allow_negative_numbers = true)]
     pub from_branch: Option<usize>,
     /// Up-sweep then down-sweep in Ω over [sweep.omega_min, sweep.omega_max] by time
     /// integration alone, each point started from the previous final state; writes ramp.csv.
     #[arg(long)]
     pub sweep: bool,
     /// Number of Ω points of --sweep.
-    #[arg(long, value_name = "N", default_value_t = 100)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 100,
+        allow_negative_numbers = true
+    )]
     pub points: usize,
 }
 

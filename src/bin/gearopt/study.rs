@@ -46,7 +46,7 @@ pub struct RunArgs {
     pub shard: Option<String>,
     /// Write a ready sbatch array script of N tasks into DIR (absolute paths) and print how to
     /// submit and merge, instead of running.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub slurm: Option<usize>,
     /// Run although DIR holds results of a different version of the study (records of cases
     /// that are no longer in the study are dropped).
@@ -68,6 +68,7 @@ pub struct MergeArgs {
     /// Merge although the study file changed since the shards ran.
     #[arg(long)]
     pub force: bool,
+    /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -90,7 +91,12 @@ pub fn run_study(a: &StudyArgs) -> Result<i32> {
     }
     let r = &a.run;
     let Some(file) = &r.study else {
-        bail!("a study file is required: gearopt study STUDY.toml (or gearopt study merge DIR…)");
+        // A usage error (exit code 2), like clap's own.
+        eprintln!(
+            "error: a study file is required: gearopt study STUDY.toml (or gearopt study merge \
+             DIR… --out DIR); see gearopt study --help"
+        );
+        return Ok(2);
     };
     let study = Study::load(file)?;
     let dir = r
