@@ -59,13 +59,35 @@ impl RangeError {
 
     /// A wrong number of entries in a fixed-length list.
     pub fn length(key: impl Into<String>, got: usize, expected: &str) -> Self {
+        // No value: the list is not one number (NaN is not printed).
         RangeError {
             key: key.into(),
-            value: got as f64,
+            value: f64::NAN,
             allowed: expected.to_string(),
-            reason: format!("{got} entries"),
+            reason: format!("a list of {got} entries"),
         }
     }
+}
+
+/// Check a `[lo, hi]` pair: both finite, `lo < hi` (`lo <= hi` unless `strict`); the error
+/// shows the whole pair.
+pub fn check_ordered(key: &str, lo: f64, hi: f64, strict: bool) -> Result<(), RangeError> {
+    let allowed = if strict {
+        "[lo, hi] with lo < hi"
+    } else {
+        "[lo, hi] with lo <= hi"
+    };
+    check_range(key, lo, |_| true, allowed)?;
+    check_range(key, hi, |_| true, allowed)?;
+    if hi > lo || (!strict && hi == lo) {
+        return Ok(());
+    }
+    Err(RangeError {
+        key: key.into(),
+        value: f64::NAN,
+        allowed: allowed.into(),
+        reason: format!("[{lo}, {hi}] is reversed"),
+    })
 }
 
 /// Check an integer count against `[min, max]`.

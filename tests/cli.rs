@@ -509,6 +509,27 @@ fn design_problems_are_validated() {
         !ok && err.contains("design.variables.b") && err.contains("-0.1"),
         "{err}"
     );
+    // A reversed pair is shown whole; a list of the wrong length says how long it is.
+    let (ok, err) = sweep_text(
+        "reversed",
+        "[operating]\nomega_lo = 0.5\nomega_hi = 0.6\n[design.variables]\nb = [2.0, 0.1]\n",
+        &[],
+    );
+    assert!(
+        !ok && err.contains("design.variables.b") && err.contains("[2, 0.1] is reversed"),
+        "{err}"
+    );
+    let (ok, err) = sweep_text(
+        "length",
+        "[model]\nsupport_k_pinion = [1.0, 2.0, 3.0, 4.0]\n",
+        &[],
+    );
+    assert!(
+        !ok && err.contains("model.support_k_pinion")
+            && err.contains("a list of 4 entries")
+            && err.contains("3 values"),
+        "{err}"
+    );
     let d = temp_dir("band");
     let f = d.join("p.toml");
     std::fs::write(&f, "[operating]\nomega_lo = 0.5\nomega_hi = 2.5\n").unwrap();

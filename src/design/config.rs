@@ -3,7 +3,7 @@
 //! "safe", the scatter the design must survive, and the settings of the search, the decision
 //! and the verification.
 
-use crate::check::{check_count, check_range as c, RangeError};
+use crate::check::{check_count, check_ordered, check_range as c, RangeError};
 use crate::hbm::Form;
 use crate::model::{Model, Param};
 use crate::response::SweepConfig;
@@ -171,8 +171,7 @@ impl Tolerances {
                     spread.extremes(model.get(*param))
                 }
                 Spread::Range(lo, hi) => {
-                    c(&key, *lo, |_| true, "[lo, hi] with lo <= hi")?;
-                    c(&key, *hi, |v| v >= *lo, "[lo, hi] with lo <= hi")?;
+                    check_ordered(&key, *lo, *hi, false)?;
                     vec![*lo, *hi]
                 }
                 Spread::Cases(v) => {
@@ -285,13 +284,7 @@ impl DesignConfig {
         }
         for v in &self.variables {
             let key = format!("design.variables.{}", v.param.name());
-            c(&key, v.lower, |_| true, "[lower, upper] with lower < upper")?;
-            c(
-                &key,
-                v.upper,
-                |u| u > v.lower,
-                "[lower, upper] with lower < upper",
-            )?;
+            check_ordered(&key, v.lower, v.upper, true)?;
             for x in [v.lower, v.upper] {
                 model.with(v.param, x).validate().map_err(|e| RangeError {
                     key: key.clone(),
