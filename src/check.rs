@@ -3,7 +3,7 @@
 
 /// A parameter value outside its allowed range (docs/model.md §2; problem-file keys).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{key}{}: {reason} (allowed: {allowed})", if value.is_nan() { String::new() } else { format!(" = {value}") })]
+#[error("{key}{}: {reason} (allowed: {allowed})", if value.is_nan() { String::new() } else { format!(" = {}", shown(*value)) })]
 pub struct RangeError {
     /// Full problem-file key, e.g. `model.b`.
     pub key: String,
@@ -32,6 +32,17 @@ impl RangeError {
     }
 }
 
+/// A value as the user would type it: plain decimals, exponent form for very small or large
+/// magnitudes (1e-300, not three hundred zeros).
+fn shown(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e15).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Check `value` is finite and satisfies `ok`; otherwise a [`RangeError`] naming `key`.
 pub fn check_range(
     key: &str,
@@ -52,7 +63,7 @@ impl RangeError {
         let value = if self.value.is_nan() {
             String::new()
         } else {
-            format!("{}: ", self.value)
+            format!("{}: ", shown(self.value))
         };
         format!("{value}{} (allowed: {})", self.reason, self.allowed)
     }
@@ -100,5 +111,24 @@ pub fn check_count(key: &str, value: usize, min: usize, max: usize) -> Result<()
             value as f64,
             format!("an integer {min} ..= {max}"),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_shown_as_typed() {
+        let e = |v: f64| RangeError::new("k", v, "x").to_string();
+        assert_eq!(e(1e-300), "k = 1e-300: out of range (allowed: x)");
+        assert_eq!(e(0.25), "k = 0.25: out of range (allowed: x)");
+        assert_eq!(e(-3e20), "k = -3e20: out of range (allowed: x)");
+        assert_eq!(
+            check_ordered("k", 2.0, 0.1, true)
+                .unwrap_err()
+                .without_key(),
+            "[2, 0.1] is reversed (allowed: [lo, hi] with lo < hi)"
+        );
     }
 }

@@ -509,6 +509,28 @@ fn design_problems_are_validated() {
         !ok && err.contains("design.variables.b") && err.contains("-0.1"),
         "{err}"
     );
+    // A sweep that does not cover its range says so (and in summary.json); a step cap that
+    // cannot move the branch is rejected, its value shown as typed.
+    let (ok, err) = sweep_text("cover", "", &["--set", "sweep.omega_min=0.6"]);
+    assert!(
+        ok && err.contains("warning:") && err.contains("not covered: [0.633"),
+        "{err}"
+    );
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::env::temp_dir()
+                .join(format!("gearopt-cli-cover-{}", std::process::id()))
+                .join("out/summary.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(s["coverage"]["missing"][0][1], 2.0);
+    let (ok, err) = sweep_text("cap", "", &["--set", "continuation.max_domega=1e-300"]);
+    assert!(
+        !ok && err.contains("continuation.max_domega = 1e-300") && err.contains(">= 1e-9"),
+        "{err}"
+    );
     // A reversed pair is shown whole; a list of the wrong length says how long it is.
     let (ok, err) = sweep_text(
         "reversed",

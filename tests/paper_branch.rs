@@ -23,6 +23,17 @@ fn branch_covers_the_range_through_every_fold() {
         .points
         .iter()
         .all(|q| q.omega() >= 0.05 && q.omega() <= 2.0 + 1e-12));
+    assert!(r.coverage.complete(), "{:?}", r.coverage);
+    // Started just below the upper fold of the mesh resonance, the branch turns there and
+    // leaves through Ω_min: the coverage says which part of the range has no answer.
+    let mut cfg = p.sweep.clone();
+    cfg.omega_min = 0.6;
+    let part = sweep(&p.model, &cfg).unwrap();
+    let c = &part.coverage;
+    assert!(!c.complete());
+    assert_eq!(c.covered.0, 0.6);
+    assert!((c.covered.1 - r.jumps[0].omega_hi).abs() < 1e-6, "{c:?}");
+    assert_eq!(c.missing, vec![(c.covered.1, 2.0)]);
     // Branch continuity: no gap between consecutive points larger than the step cap allows.
     for w in r.points.windows(2) {
         let d: f64 = w[0]

@@ -83,8 +83,8 @@ impl Settings {
         c(
             &format!("{section}.max_domega"),
             self.max_dparam,
-            |v| v > 0.0,
-            "max_domega > 0",
+            |v| v >= 1e-9,
+            "max_domega >= 1e-9",
         )?;
         c(
             &format!("{section}.max_angle_deg"),

@@ -147,6 +147,8 @@ struct Walk {
     last_failure: String,
     /// (step, angle) of the last step rejected for turning too much, to recognise kinks.
     rejected_angle: Option<(f64, f64)>,
+    /// The largest distance of an accepted point from the start.
+    farthest: f64,
 }
 
 /// An accepted step: the new point, the cosine of its turn, and the step length.
@@ -219,6 +221,7 @@ impl<'a, S: Residual> Tracer<'a, S> {
             attempts: 0,
             last_failure: String::new(),
             rejected_angle: None,
+            farthest: 0.0,
         };
         observe(&start);
         walk.branch.points.push(start);
@@ -259,7 +262,7 @@ impl<'a, S: Residual> Tracer<'a, S> {
                 walk.branch.points.push(end);
                 break;
             }
-            if closes_on_start(&walk.branch, &p, step) {
+            if closes_on_start(&mut walk, &p, step) {
                 p.kind = PointKind::End;
                 observe(&p);
                 walk.branch.points.push(p);
@@ -438,7 +441,8 @@ impl<'a, S: Residual> Tracer<'a, S> {
 }
 
 /// Back at the start, moving the same way: the branch is closed (an isola).
-fn closes_on_start(branch: &Branch, p: &Point, step: f64) -> bool {
+fn closes_on_start(walk: &mut Walk, p: &Point, step: f64) -> bool {
+    let branch = &walk.branch;
     let start = &branch.points[0];
     let dist: f64 =
         p.y.iter()
@@ -452,5 +456,9 @@ fn closes_on_start(branch: &Branch, p: &Point, step: f64) -> bool {
         .zip(&start.tangent)
         .map(|(a, b)| a * b)
         .sum();
-    branch.steps > 10 && dist < step && same_way > 0.0
+    // Only a branch that went away and came back closes (steps below the floating-point
+    // resolution of y never move it at all).
+    let closes = branch.steps > 10 && walk.farthest > 10.0 * step && dist < step && same_way > 0.0;
+    walk.farthest = walk.farthest.max(dist);
+    closes
 }

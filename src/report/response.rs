@@ -175,6 +175,7 @@ struct SweepSummary<'a> {
     peak: Option<crate::response::Peak>,
     impacts: &'a [crate::response::ImpactInterval],
     bifurcations: &'a [crate::response::Bifurcation],
+    coverage: &'a crate::response::Coverage,
     stats: crate::response::SweepStats,
     elapsed_ms: f64,
 }
@@ -230,6 +231,7 @@ pub fn sweep_summary_json(
             peak: r.peak,
             impacts: &r.impacts,
             bifurcations: &r.bifurcations,
+            coverage: &r.coverage,
             stats: r.stats,
             elapsed_ms,
         },

@@ -206,6 +206,25 @@ pub struct FrequencyResponse {
     pub stats: SweepStats,
     /// The branch closed on itself (an isola).
     pub closed: bool,
+    /// The part of the Ω range the branch reached (docs/model.md §4.4).
+    pub coverage: Coverage,
+}
+
+/// The part of the Ω range a branch covers: a branch that turns at a fold and leaves through
+/// the bound it started from, or an isola, leaves the rest of the range without an answer.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Coverage {
+    /// The Ω extent of the branch.
+    pub covered: (f64, f64),
+    /// The parts of the range not reached (empty when the whole range is covered).
+    pub missing: Vec<(f64, f64)>,
+}
+
+impl Coverage {
+    /// The whole range is covered.
+    pub fn complete(&self) -> bool {
+        self.missing.is_empty()
+    }
 }
 
 /// Why a sweep failed.

@@ -3,11 +3,39 @@
 
 use super::query::{segment_impact, segment_stable};
 use super::{
-    Bifurcation, Event, Fold, FrequencyResponse, ImpactInterval, Jump, Peak, SweepPoint, SweepStats,
+    Bifurcation, Coverage, Event, Fold, FrequencyResponse, ImpactInterval, Jump, Peak, SweepPoint,
+    SweepStats,
 };
 use crate::continuation::Branch;
 use crate::hbm::Form;
 use crate::model::Model;
+
+impl Coverage {
+    /// The Ω extent of a branch's points within `range` (a branch is connected, so its Ω
+    /// projection is one interval) and the parts of the range left out.
+    fn of(points: &[SweepPoint], range: (f64, f64)) -> Coverage {
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.omega()), b.max(p.omega()))
+            });
+        let covered = if lo <= hi {
+            (lo, hi)
+        } else {
+            (range.0, range.0)
+        };
+        // Ends are put exactly on the bounds; allow for the solve's rounding only.
+        let tol = 1e-9 * (range.1 - range.0);
+        let mut missing = Vec::new();
+        if covered.0 > range.0 + tol {
+            missing.push((range.0, covered.0));
+        }
+        if covered.1 < range.1 - tol {
+            missing.push((covered.1, range.1));
+        }
+        Coverage { covered, missing }
+    }
+}
 
 pub(super) fn summarise(
     points: Vec<SweepPoint>,
@@ -58,7 +86,9 @@ pub(super) fn summarise(
         hill_runs_redone: 0,
         refined_samples: None,
     };
+    let coverage = Coverage::of(&points, omega_range);
     FrequencyResponse {
+        coverage,
         model: model.clone(),
         form,
         omega_range,

@@ -7,7 +7,7 @@ use gearopt::io::write_atomic;
 use gearopt::report::response;
 use gearopt::response::sweep;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -246,7 +246,7 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
         )
     })?;
     let elapsed = t.elapsed().as_secs_f64() * 1e3;
-    let mut sys = Hbm::new(&problem.model, &problem.sweep.form);
+    let mut sys = Hbm::new(&problem.model, &resp.form);
     let (png, svg) = response::sweep_pictures(&problem, &resp)?;
     let files = [
         (
@@ -270,6 +270,32 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
             "wrote {}/{{branch.csv, summary.json, sweep.png, sweep.svg}}",
             dir.display()
         );
+    }
+    // An incomplete answer is never silent (the summary holds the coverage too).
+    let c = &resp.coverage;
+    if !c.complete() {
+        let (lo, hi) = resp.omega_range;
+        let missing: Vec<String> = c
+            .missing
+            .iter()
+            .map(|(a, b)| format!("[{a:.6}, {b:.6}]"))
+            .collect();
+        let why = format!(
+            "the branch from Ω = {lo} covers Ω ∈ [{:.6}, {:.6}] of [{lo}, {hi}] only{}; not \
+             covered: {} (start the sweep elsewhere, e.g. --set sweep.omega_min=…, or use a map)",
+            c.covered.0,
+            c.covered.1,
+            if resp.closed {
+                " (it closed on itself)"
+            } else {
+                " (it turned at a fold and left through the bound it started from)"
+            },
+            missing.join(", ")
+        );
+        if c.covered.1 - c.covered.0 <= 1e-9 * (hi - lo) {
+            bail!("nothing usable: {why}");
+        }
+        eprintln!("warning: {why}");
     }
     if let Some(n) = a.validate {
         let t = Instant::now();
