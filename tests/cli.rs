@@ -283,6 +283,32 @@ fn simulate_checks_its_arguments() {
         !ok && err.contains("--from-branch 7") && err.contains("solution"),
         "{err}"
     );
+    // Counts that go into allocations are bounded before any work (no overflow, no abort).
+    let huge = "18446744073709551615";
+    for (args, named) in [
+        (vec!["--samples-per-period", huge], "--samples-per-period"),
+        (
+            vec![
+                "--periods",
+                "4294967296",
+                "--samples-per-period",
+                "4294967296",
+            ],
+            "--periods",
+        ),
+        (vec!["--poincare-periods", huge], "--poincare-periods"),
+        (vec!["--sweep", "--points", huge], "--points"),
+    ] {
+        let mut all = vec!["simulate", p, "--omega", "0.8", "--quiet"];
+        all.extend(args);
+        let t = std::time::Instant::now();
+        let (ok, _, err) = run(&all);
+        assert!(
+            !ok && err.contains(named) && (err.contains("at most") || err.contains("..=")),
+            "{err}"
+        );
+        assert!(t.elapsed().as_secs() < 10, "checked before any work");
+    }
 }
 
 #[test]

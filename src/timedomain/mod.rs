@@ -28,6 +28,17 @@ mod steady;
 mod system;
 
 pub use integrator::{Stats, Switch};
+
+/// Largest time history, in samples (periods × samples per period): each sample is 17 numbers
+/// in memory (≈ 140 B) and a `time.csv` row of ≈ 300 B, so 5·10⁶ samples are ≈ 0.7 GB of
+/// memory and ≈ 1.5 GB of CSV.
+pub const MAX_HISTORY_SAMPLES: usize = 5_000_000;
+/// Largest number of stroboscopic periods: a period costs ≈ 0.1 ms to integrate on one core,
+/// so 10⁶ periods take ≈ 2 minutes.
+pub const MAX_POINCARE_PERIODS: usize = 1_000_000;
+/// Largest number of Ω points of a ramp: each point is a steady state (≈ 2 ms and up to tens
+/// of ms near resonances), up and down, so 10⁵ points take minutes to an hour.
+pub const MAX_RAMP_POINTS: usize = 100_000;
 pub use ramp::{ramp, Direction, Hysteresis, Ramp, RampPoint};
 pub use simulator::Simulator;
 pub use steady::{state_from_hbm, static_state, steady_state};

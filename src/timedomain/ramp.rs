@@ -41,9 +41,13 @@ pub fn ramp(
     progress: &dyn Fn(),
 ) -> Result<Ramp, SimulateError> {
     settings.validate()?;
-    if omegas.is_empty() {
+    if omegas.is_empty() || omegas.len() > super::MAX_RAMP_POINTS {
         return Err(SimulateError::Request {
-            what: "ramp: no Ω values".into(),
+            what: format!(
+                "ramp: {} Ω values (1 ..= {})",
+                omegas.len(),
+                super::MAX_RAMP_POINTS
+            ),
         });
     }
     if let Some(&omega) = omegas.iter().find(|w| !(w.is_finite() && **w > 0.0)) {

@@ -254,6 +254,14 @@ impl Simulator {
         periods: usize,
     ) -> Result<Vec<StateVector>, SimulateError> {
         self.check_start(start)?;
+        if periods > super::MAX_POINCARE_PERIODS {
+            return Err(SimulateError::Request {
+                what: format!(
+                    "Poincaré samples: {periods} periods (at most {})",
+                    super::MAX_POINCARE_PERIODS
+                ),
+            });
+        }
         let mut eng = self.engine(Extra::None, start);
         let mut out = Vec::with_capacity(periods);
         let mut obs = |_: Note| {};
@@ -285,7 +293,18 @@ impl Simulator {
         }
         let t = self.core.period;
         let m = samples_per_period;
-        let total = periods * m;
+        let total = match periods.checked_mul(m) {
+            Some(n) if n <= super::MAX_HISTORY_SAMPLES => n,
+            _ => {
+                return Err(SimulateError::Request {
+                    what: format!(
+                        "time history: {periods} periods × {m} samples per period (at most {} \
+                         samples)",
+                        super::MAX_HISTORY_SAMPLES
+                    ),
+                })
+            }
+        };
         let mut samples = Vec::with_capacity(total + 1);
         let mut events = Vec::new();
         let core = &self.core;

@@ -8,7 +8,7 @@ use gearopt::hbm::{basis, Hbm};
 use gearopt::io::write_atomic;
 use gearopt::report::timedomain as report;
 use gearopt::response::sweep;
-use gearopt::timedomain::{ramp, state_from_hbm, static_state, Simulator, SteadySettings};
+use gearopt::timedomain::{self, ramp, state_from_hbm, static_state, Simulator, SteadySettings};
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -80,8 +80,28 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
     if !(w.is_finite() && w > 0.0) {
         bail!("--omega {w}: must be a finite number > 0");
     }
+    // Checked before any work: the counts go into allocations and integration time.
     if a.periods == 0 || a.samples_per_period < 2 {
         bail!("--periods must be >= 1 and --samples-per-period >= 2");
+    }
+    let max = timedomain::MAX_HISTORY_SAMPLES;
+    if a.periods
+        .checked_mul(a.samples_per_period)
+        .is_none_or(|n| n > max)
+    {
+        bail!(
+            "--periods {} × --samples-per-period {}: at most {max} samples in time.csv \
+             (≈ 300 B per row)",
+            a.periods,
+            a.samples_per_period
+        );
+    }
+    if a.poincare_periods > timedomain::MAX_POINCARE_PERIODS {
+        bail!(
+            "--poincare-periods {}: at most {} (≈ 0.1 ms of integration per period)",
+            a.poincare_periods,
+            timedomain::MAX_POINCARE_PERIODS
+        );
     }
     // The start: the static contact state, or a harmonic-balance solution at Ω.
     let (start, label) = match a.from_branch {
@@ -199,8 +219,12 @@ fn run_ramp(
     settings: &SteadySettings,
     dir: &std::path::Path,
 ) -> Result<i32> {
-    if a.points < 2 {
-        bail!("--points must be >= 2");
+    if !(2..=timedomain::MAX_RAMP_POINTS).contains(&a.points) {
+        bail!(
+            "--points {}: must be 2 ..= {} (each point is two steady states)",
+            a.points,
+            timedomain::MAX_RAMP_POINTS
+        );
     }
     let (lo, hi) = (problem.sweep.omega_min, problem.sweep.omega_max);
     let omegas: Vec<f64> = (0..a.points)
