@@ -728,3 +728,31 @@ fn convert_and_physical_outputs() {
     let (ok, _, err) = run(&["convert", paper_path().to_str().unwrap()]);
     assert!(!ok && err.contains("[gear]"), "{err}");
 }
+
+#[test]
+fn out_is_checked_before_any_work() {
+    let d = temp_dir("outfile");
+    let f = d.join("a-file");
+    std::fs::write(&f, "x").unwrap();
+    let p = paper_path();
+    for cmd in [
+        &["sweep"][..],
+        &["safe-range"],
+        &["optimise"],
+        &["map", "--y", "b", "--y-range", "0.5,1"],
+    ] {
+        let t = std::time::Instant::now();
+        let mut args = vec![cmd[0], p.to_str().unwrap(), "--out", f.to_str().unwrap()];
+        args.extend(&cmd[1..]);
+        let (ok, _, err) = run(&args);
+        assert!(
+            !ok && err.contains("--out") && err.contains("not a directory"),
+            "{cmd:?}: {err}"
+        );
+        assert!(
+            t.elapsed().as_secs_f64() < 2.0,
+            "{cmd:?}: checked before computing"
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "x");
+}

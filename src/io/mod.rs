@@ -32,6 +32,20 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
     })
 }
 
+/// Make sure `dir` is a directory the process can write into (created if needed), before any
+/// work is done: a probe file is created and removed.
+pub fn writable_dir(dir: &Path) -> Result<(), std::io::Error> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(std::io::Error::other(
+            "a file of that name exists (not a directory)",
+        ));
+    }
+    std::fs::create_dir_all(dir)?;
+    let probe = dir.join(format!(".gearopt-probe{}", std::process::id()));
+    std::fs::File::create(&probe)?;
+    std::fs::remove_file(&probe)
+}
+
 /// An append-only text file: every line is written by one `write` call and synced, so that a
 /// process killed at any moment leaves whole lines plus at most one unterminated last line,
 /// which the next [`LineLog::open`] removes.

@@ -214,10 +214,24 @@ pub fn load(args: &ProblemArgs, flags: Vec<Override>) -> Result<Problem> {
 }
 
 /// Output directory: `--out` or `out/<problem name>/`.
-pub fn out_dir(args: &ProblemArgs, problem: &Problem) -> PathBuf {
-    args.out
+/// The output folder, checked to be a writable directory before any work.
+pub fn out_dir(args: &ProblemArgs, problem: &Problem) -> Result<PathBuf> {
+    let dir = args
+        .out
         .clone()
-        .unwrap_or_else(|| Path::new("out").join(&problem.name))
+        .unwrap_or_else(|| Path::new("out").join(&problem.name));
+    gearopt::io::writable_dir(&dir).with_context(|| {
+        format!(
+            "{} {}: cannot write the outputs there",
+            if args.out.is_some() {
+                "--out"
+            } else {
+                "the default output folder"
+            },
+            dir.display()
+        )
+    })?;
+    Ok(dir)
 }
 
 /// Run the command line; returns the process exit code.
@@ -235,7 +249,7 @@ pub fn run(cli: Cli) -> Result<i32> {
 
 fn run_sweep(a: &SweepArgs) -> Result<i32> {
     let problem = load(&a.problem, a.solve.overrides())?;
-    let dir = out_dir(&a.problem, &problem);
+    let dir = out_dir(&a.problem, &problem)?;
     let t = Instant::now();
     let resp = sweep(&problem.model, &problem.sweep).with_context(|| {
         format!(
@@ -354,7 +368,7 @@ fn run_convert(a: &ConvertArgs) -> Result<i32> {
         .with_context(|| format!("cannot read {}", a.problem.problem.display()))?;
     let file = gearopt::config::equivalent_model_file(&src, &problem)
         .context("cannot write the equivalent problem file")?;
-    let dir = out_dir(&a.problem, &problem);
+    let dir = out_dir(&a.problem, &problem)?;
     let model_file = dir.join(format!("{}.model.toml", problem.name));
     write_atomic(&model_file, file.as_bytes())?;
     let json = gearopt::report::to_json("conversion.json", &phys.conversion)?;

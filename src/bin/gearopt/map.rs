@@ -75,7 +75,7 @@ pub fn run_map(a: &MapArgs) -> Result<i32> {
             a.problem.problem.display()
         );
     };
-    let dir = out_dir(&a.problem, &problem);
+    let dir = out_dir(&a.problem, &problem)?;
     let bar = progress_bar(
         a.problem.quiet,
         cfg.ny as u64,

@@ -99,6 +99,7 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
             .b_bounds()
             .unwrap_or_else(|| default_b_range(problem.model.b)),
     };
+    let dir = out_dir(&a.problem, &problem)?;
     let bar = spinner(a.problem.quiet, "safe-range");
     bar.set_message(format!(
         "safe backlash ranges (AFT, H = {}) and time integration",
@@ -113,7 +114,6 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
     let dec = decide(&proposal, &problem.sweep, &band, &d);
     let elapsed = t.elapsed().as_secs_f64() * 1e3;
     bar.finish_and_clear();
-    let dir = out_dir(&a.problem, &problem);
     write_atomic(
         &dir.join("safe_range.json"),
         report::safe_range_json(&problem, &band, &dec, elapsed)?.as_bytes(),
@@ -181,7 +181,7 @@ pub fn run_optimise(a: &OptimiseArgs) -> Result<i32> {
             a.problem.problem.display()
         );
     };
-    let dir = out_dir(&a.problem, &problem);
+    let dir = out_dir(&a.problem, &problem)?;
     let bar = spinner(a.problem.quiet, "optimise");
     let t = Instant::now();
     let out = gearopt::design::optimise(&problem.model, &problem.sweep, &band, &design, &|m| {

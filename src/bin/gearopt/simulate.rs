@@ -65,7 +65,7 @@ pub struct SimulateArgs {
 
 pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
     let problem = load(&a.problem, a.solve.overrides())?;
-    let dir = out_dir(&a.problem, &problem);
+    let dir = out_dir(&a.problem, &problem)?;
     let model = &problem.model;
     let settings = SteadySettings {
         floquet: true,

@@ -103,6 +103,8 @@ pub fn run_study(a: &StudyArgs) -> Result<i32> {
         .out
         .clone()
         .unwrap_or_else(|| Path::new("out").join(file.file_stem().unwrap_or_default()));
+    gearopt::io::writable_dir(&dir)
+        .with_context(|| format!("--out {}: cannot write the outputs there", dir.display()))?;
     if let Some(n) = r.slurm {
         return write_sbatch(&study, &dir, n, r.quiet);
     }
@@ -352,6 +354,8 @@ fn shard_dirs(d: &Path) -> Result<Vec<PathBuf>> {
 
 fn run_merge(m: &MergeArgs) -> Result<i32> {
     let t = Instant::now();
+    gearopt::io::writable_dir(&m.out)
+        .with_context(|| format!("--out {}: cannot write the outputs there", m.out.display()))?;
     let mut dirs = Vec::new();
     for d in &m.dirs {
         dirs.extend(shard_dirs(d)?);
