@@ -43,7 +43,44 @@ pub fn writable_dir(dir: &Path) -> Result<(), std::io::Error> {
     std::fs::create_dir_all(dir)?;
     let probe = dir.join(format!(".gearopt-probe{}", std::process::id()));
     std::fs::File::create(&probe)?;
-    std::fs::remove_file(&probe)
+    std::fs::remove_file(&probe)?;
+    remove_stale_temporaries(dir);
+    Ok(())
+}
+
+/// Remove the temporary files (`.NAME.tmpPID`, see [`write_atomic`]) that a killed run left in
+/// `dir`: those of a process that no longer runs, or, where that cannot be told (no /proc),
+/// older than a day. Best effort: a file that cannot be removed stays.
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let proc_fs = Path::new("/proc/self").exists();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = temporary_pid(&name) else {
+            continue;
+        };
+        let stale = if proc_fs {
+            pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists()
+        } else {
+            e.metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age.as_secs() > 86_400)
+        };
+        if stale {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// The process id in a temporary file name `.NAME.tmpPID`.
+fn temporary_pid(name: &str) -> Option<u32> {
+    let rest = name.strip_prefix('.')?;
+    let (_, pid) = rest.rsplit_once(".tmp")?;
+    pid.parse().ok()
 }
 
 /// An append-only text file: every line is written by one `write` call and synced, so that a
@@ -104,5 +141,30 @@ fn io_error(path: &Path, e: std::io::Error) -> OutputError {
     OutputError::Io {
         path: path.display().to_string(),
         source: e,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stale_temporaries_are_removed_and_live_ones_kept() {
+        let d = std::env::temp_dir().join(format!("gearopt-io-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        // pid 4194304 is above Linux's pid_max limit: never a running process.
+        let dead = d.join(".map.csv.tmp4194304");
+        let mine = d.join(format!(".map.csv.tmp{}", std::process::id()));
+        let other = d.join("map.csv");
+        for f in [&dead, &mine, &other] {
+            std::fs::write(f, "x").unwrap();
+        }
+        writable_dir(&d).unwrap();
+        assert_eq!(dead.exists(), !Path::new("/proc/self").exists());
+        assert!(mine.exists() && other.exists());
+        assert_eq!(temporary_pid(".summary.json.tmp123"), Some(123));
+        assert_eq!(temporary_pid("summary.json"), None);
+        let _ = std::fs::remove_dir_all(&d);
     }
 }
