@@ -557,6 +557,20 @@ fn design_problems_are_validated() {
         !ok && err.contains("continuation.max_domega = 1e-300") && err.contains(">= 1e-9"),
         "{err}"
     );
+    // A check across keys broken by a --set names the --set first, then the file's key.
+    let f = temp_dir("crosskey").join("p.toml");
+    std::fs::write(&f, "[operating]\nomega_lo = 0.5\nomega_hi = 0.6\n").unwrap();
+    let (ok, _, err) = run(&[
+        "safe-range",
+        f.to_str().unwrap(),
+        "--set",
+        "operating.omega_lo=0.7",
+    ]);
+    assert!(
+        !ok && err.contains("--set operating.omega_lo=0.7: operating.omega_hi = 0.6")
+            && err.contains("line 3"),
+        "{err}"
+    );
     // A reversed pair is shown whole; a list of the wrong length says how long it is.
     let (ok, err) = sweep_text(
         "reversed",

@@ -232,6 +232,16 @@ pub fn parse_problem(
     build::problem(raw, name).map_err(|e| attribute(e, src, file, overrides))
 }
 
+/// Whether `text` contains `word` as a whole word (letters, digits and `_` delimit it).
+fn mentions(text: &str, word: &str) -> bool {
+    let is_word = |c: char| c.is_alphanumeric() || c == '_';
+    text.match_indices(word).any(|(i, _)| {
+        let before = text[..i].chars().next_back();
+        let after = text[i + word.len()..].chars().next();
+        !before.is_some_and(is_word) && !after.is_some_and(is_word)
+    })
+}
+
 /// Attribute a build error to the override that set its key (the last one), else to the
 /// file's line.
 fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> ProblemError {
@@ -250,6 +260,23 @@ fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> 
         };
     }
     let line = key_line(src, &key);
+    // A check across keys (omega_hi > omega_lo) that an override broke: name the override
+    // first, then where the key it conflicts with is.
+    let section = bare.rsplit_once('.').map(|(s, _)| s).unwrap_or("");
+    let conflicting = overrides.iter().rev().find(|o| {
+        o.key
+            .rsplit_once('.')
+            .is_some_and(|(s, k)| s == section && mentions(&message, k))
+    });
+    if let Some(o) = conflicting {
+        return ProblemError::Override {
+            origin: o.origin.clone(),
+            message: format!(
+                "{message} — {bare} is set in {file}{}",
+                line.map(|l| format!(", line {l}")).unwrap_or_default()
+            ),
+        };
+    }
     match u {
         Unattributed::Range(source) => ProblemError::Range {
             file: file.to_string(),
