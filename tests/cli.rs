@@ -571,6 +571,17 @@ fn design_problems_are_validated() {
             && err.contains("line 3"),
         "{err}"
     );
+    // Speeds in rpm need a physical pair to convert them.
+    let (ok, _, err) = run(&[
+        "safe-range",
+        f.to_str().unwrap(),
+        "--set",
+        "operating.rpm_lo=100",
+    ]);
+    assert!(
+        !ok && err.contains("--set operating.rpm_lo=100") && err.contains("no [gear] section"),
+        "{err}"
+    );
     // A reversed pair is shown whole; a list of the wrong length says how long it is.
     let (ok, err) = sweep_text(
         "reversed",

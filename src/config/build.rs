@@ -335,9 +335,14 @@ fn operating(o: &OperatingSection, physical: Option<&Physical>) -> Result<Band, 
                 omega_hi: s.omega_of_rpm(hi),
             }
         }
-        (None, None, Some(_), Some(_), None) => {
+        (_, _, rlo, rhi, None) if rlo.is_some() || rhi.is_some() => {
             return Err(RangeError {
-                key: "operating.rpm_lo".into(),
+                key: if rlo.is_some() {
+                    "operating.rpm_lo"
+                } else {
+                    "operating.rpm_hi"
+                }
+                .into(),
                 value: f64::NAN,
                 allowed: "omega_lo, omega_hi (rpm_lo, rpm_hi need a physical [gear] section)"
                     .into(),
