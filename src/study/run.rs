@@ -192,14 +192,21 @@ fn design_of(study: &Study, case: &Case) -> DesignConfig {
     d
 }
 
+/// The case's operating band, inside its swept range (as `safe-range` and `optimise` check).
+fn band_of(case: &Case) -> Result<crate::design::Band, Failed> {
+    let p = &case.problem;
+    let band = p.operating.ok_or("no [operating] band")?;
+    band.check_inside(&p.sweep).map_err(|e| e.to_string())?;
+    Ok(band)
+}
+
 fn safe_range_case(
     study: &Study,
     case: &Case,
     m: &mut BTreeMap<String, Value>,
 ) -> Result<Value, Failed> {
     let p = &case.problem;
-    let band = p.operating.ok_or("no [operating] band")?;
-    band.check_inside(&p.sweep).map_err(|e| e.to_string())?;
+    let band = band_of(case)?;
     let d = design_of(study, case);
     let range = match study.safe_range.b_range {
         Some([lo, hi]) => (lo, hi),
@@ -283,7 +290,7 @@ fn optimise_case(
     m: &mut BTreeMap<String, Value>,
 ) -> Result<Value, Failed> {
     let p = &case.problem;
-    let band = p.operating.ok_or("no [operating] band")?;
+    let band = band_of(case)?;
     let d = design_of(study, case);
     let out = optimise(&p.model, &p.sweep, &band, &d, &|_| {})?;
     m.insert(

@@ -74,35 +74,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
     if a.sweep {
         return run_ramp(a, &problem, &settings, &dir);
     }
-    let Some(w) = a.omega else {
-        bail!("--omega W is required (or use --sweep for a ramp over the problem's Ω range)");
-    };
-    if !(w.is_finite() && w > 0.0) {
-        bail!("--omega {w}: must be a finite number > 0");
-    }
-    // Checked before any work: the counts go into allocations and integration time.
-    if a.periods == 0 || a.samples_per_period < 2 {
-        bail!("--periods must be >= 1 and --samples-per-period >= 2");
-    }
-    let max = timedomain::MAX_HISTORY_SAMPLES;
-    if a.periods
-        .checked_mul(a.samples_per_period)
-        .is_none_or(|n| n > max)
-    {
-        bail!(
-            "--periods {} × --samples-per-period {}: at most {max} samples in time.csv \
-             (≈ 300 B per row)",
-            a.periods,
-            a.samples_per_period
-        );
-    }
-    if a.poincare_periods > timedomain::MAX_POINCARE_PERIODS {
-        bail!(
-            "--poincare-periods {}: at most {} (≈ 0.1 ms of integration per period)",
-            a.poincare_periods,
-            timedomain::MAX_POINCARE_PERIODS
-        );
-    }
+    let w = checked_point_args(a)?;
     // The start: the static contact state, or a harmonic-balance solution at Ω.
     let (start, label) = match a.from_branch {
         None => (static_state(model), "static contact state".to_string()),
@@ -198,6 +170,40 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
         );
     }
     Ok(0)
+}
+
+/// The arguments of a single-Ω run, checked before any work (the counts go into allocations
+/// and integration time); returns Ω.
+fn checked_point_args(a: &SimulateArgs) -> Result<f64> {
+    let Some(w) = a.omega else {
+        bail!("--omega W is required (or use --sweep for a ramp over the problem's Ω range)");
+    };
+    if !(w.is_finite() && w > 0.0) {
+        bail!("--omega {w}: must be a finite number > 0");
+    }
+    if a.periods == 0 || a.samples_per_period < 2 {
+        bail!("--periods must be >= 1 and --samples-per-period >= 2");
+    }
+    let max = timedomain::MAX_HISTORY_SAMPLES;
+    if a.periods
+        .checked_mul(a.samples_per_period)
+        .is_none_or(|n| n > max)
+    {
+        bail!(
+            "--periods {} × --samples-per-period {}: at most {max} samples in time.csv \
+             (≈ 300 B per row)",
+            a.periods,
+            a.samples_per_period
+        );
+    }
+    if a.poincare_periods > timedomain::MAX_POINCARE_PERIODS {
+        bail!(
+            "--poincare-periods {}: at most {} (≈ 0.1 ms of integration per period)",
+            a.poincare_periods,
+            timedomain::MAX_POINCARE_PERIODS
+        );
+    }
+    Ok(w)
 }
 
 /// The harmonic-balance solutions of a branch at Ω, interpolated on the branch and corrected by
