@@ -34,7 +34,7 @@ impl RangeError {
 
 /// A value as the user would type it: plain decimals, exponent form for very small or large
 /// magnitudes (1e-300, not three hundred zeros).
-fn shown(v: f64) -> String {
+pub fn shown(v: f64) -> String {
     let a = v.abs();
     if a != 0.0 && a.is_finite() && !(1e-4..1e15).contains(&a) {
         format!("{v:e}")

@@ -5,7 +5,7 @@
 //!
 //! | stage | module |
 //! |---|---|
-//! | problem files, `--set` and flag overrides, one validation pass | [`config`] ([`check`] holds the range-error type) |
+//! | problem files, `--set` and flag overrides, one validation pass | [`config`] ([`check`] holds the range-error type, [`budget`] the bound on a request's work) |
 //! | physical gear pairs → non-dimensional model, and back | [`units`] |
 //! | the 7-DOF model and its structure | [`model`] |
 //! | harmonic balance (first-order and AFT forms, condensation) | [`hbm`] |
@@ -43,6 +43,7 @@
 //! # let _ = (decide, Proposal { model: &problem.model, b_range: (0.1, 2.0), fixed_b: None });
 //! ```
 
+pub mod budget;
 pub mod check;
 pub mod config;
 pub mod continuation;

@@ -131,6 +131,15 @@ impl MapConfig {
         crate::check::check_count("map.grid", self.nx, 2, 4001)?;
         crate::check::check_count("map.grid", self.ny, 1, 4001)?;
         crate::check::check_count("map.extra_starts", self.extra.per_row, 0, 1000)?;
+        // The whole plane's work, bounded before any starts (docs/model.md §13).
+        let cells = (self.nx * self.ny) as f64;
+        crate::budget::check(
+            "map.grid",
+            cells,
+            cells
+                * crate::budget::POINTS_PER_MAP_CELL
+                * crate::budget::point_seconds(&self.sweep.form),
+        )?;
         crate::check::check_count(
             "map.extra_amplitude_factors",
             self.extra.amplitude_factors.len(),

@@ -234,43 +234,62 @@ impl Model {
 
     /// Range checks of every parameter; the error names the problem-file key.
     pub fn validate(&self) -> Result<(), RangeError> {
-        check_range("model.b", self.b, |v| v > 0.0, "b > 0")?;
-        check_range(
+        let n = self
+            .stiffness_harmonics
+            .len()
+            .max(self.error_harmonics.len());
+        if n > MAX_EXTRA_HARMONICS {
+            let key = if self.stiffness_harmonics.len() == n {
+                "model.stiffness_harmonics"
+            } else {
+                "model.error_harmonics"
+            };
+            return Err(RangeError::length(
+                key,
+                n,
+                &format!(
+                    "at most {MAX_EXTRA_HARMONICS} entries (orders 2 ..= {})",
+                    MAX_EXTRA_HARMONICS + 1
+                ),
+            ));
+        }
+        bounded("model.b", self.b, |v| v > 0.0, "b > 0")?;
+        bounded(
             "model.alpha",
             self.alpha,
             |v| v >= 0.0,
             "alpha >= 0 with kh(τ) > 0",
         )?;
-        check_range(
+        bounded(
             "model.fe",
             self.fe,
             |v| v >= 0.0,
             "fe >= 0 (use error_phase_deg for the sign)",
         )?;
-        check_range("model.fpm", self.fpm, |v| v >= 0.0, "fpm >= 0")?;
-        check_range("model.fpv", self.fpv, |v| v >= 0.0, "fpv >= 0")?;
-        check_range("model.xi_h", self.xi_h, |v| v >= 0.0, "xi_h >= 0")?;
-        check_range("model.mu1", self.mu1, |v| v >= 0.0, "mu1 >= 0")?;
-        check_range("model.mu2", self.mu2, |v| v >= 0.0, "mu2 >= 0")?;
-        check_range(
+        bounded("model.fpm", self.fpm, |v| v >= 0.0, "fpm >= 0")?;
+        bounded("model.fpv", self.fpv, |v| v >= 0.0, "fpv >= 0")?;
+        bounded("model.xi_h", self.xi_h, |v| v >= 0.0, "xi_h >= 0")?;
+        bounded("model.mu1", self.mu1, |v| v >= 0.0, "mu1 >= 0")?;
+        bounded("model.mu2", self.mu2, |v| v >= 0.0, "mu2 >= 0")?;
+        bounded(
             "model.stiffness_phase_deg",
             self.stiffness_phase_deg,
             |_| true,
             "any finite angle",
         )?;
-        check_range(
+        bounded(
             "model.error_phase_deg",
             self.error_phase_deg,
             |_| true,
             "any finite angle",
         )?;
-        check_range(
+        bounded(
             "model.pressure_angle_deg",
             self.pressure_angle_deg,
             |v| v > 0.0 && v < 90.0,
             "0 < pressure_angle_deg < 90",
         )?;
-        check_range(
+        bounded(
             "model.pitch_cone_angle_deg",
             self.pitch_cone_angle_deg,
             |v| v > 0.0 && v < 90.0,
@@ -280,13 +299,13 @@ impl Model {
         let gears = ["pinion", "gear"];
         for j in 0..2 {
             for i in 0..3 {
-                check_range(
+                bounded(
                     &format!("model.support_k ({} {})", gears[j], dirs[i]),
                     self.support_k[j][i],
                     |v| v > 0.0,
                     "support_k > 0",
                 )?;
-                check_range(
+                bounded(
                     &format!("model.support_xi ({} {})", gears[j], dirs[i]),
                     self.support_xi[j][i],
                     |v| v >= 0.0,
@@ -296,13 +315,13 @@ impl Model {
         }
         for (n, h) in self.stiffness_harmonics.iter().enumerate() {
             let key = format!("model.stiffness_harmonics[{n}] (order {})", n + 2);
-            check_range(&key, h.amplitude, |v| v >= 0.0, "amplitude >= 0")?;
-            check_range(&key, h.phase_deg, |_| true, "any finite phase")?;
+            bounded(&key, h.amplitude, |v| v >= 0.0, "amplitude >= 0")?;
+            bounded(&key, h.phase_deg, |_| true, "any finite phase")?;
         }
         for (n, h) in self.error_harmonics.iter().enumerate() {
             let key = format!("model.error_harmonics[{n}] (order {})", n + 2);
-            check_range(&key, h.amplitude, |v| v >= 0.0, "amplitude >= 0")?;
-            check_range(&key, h.phase_deg, |_| true, "any finite phase")?;
+            bounded(&key, h.amplitude, |v| v >= 0.0, "amplitude >= 0")?;
+            bounded(&key, h.phase_deg, |_| true, "any finite phase")?;
         }
         let kmin = self.kh_minimum();
         if kmin <= 0.0 {
@@ -570,7 +589,52 @@ pub struct DynamicStiffness {
     pub oo: Vec<Complex64>,
 }
 
+/// Largest magnitude of a nondimensional model value (docs/model.md §2): far beyond any gear
+/// pair, and small enough that sums and squares of such values cannot overflow.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
+/// Most higher harmonics of kh or e a problem may give (orders 2 ..= 65, more than the AFT form
+/// resolves with its H ≤ 32).
+pub const MAX_EXTRA_HARMONICS: usize = 64;
+
+/// [`check_range`], and |value| ≤ [`MAX_MAGNITUDE`].
+fn bounded(
+    key: &str,
+    value: f64,
+    ok: impl Fn(f64) -> bool,
+    allowed: &str,
+) -> Result<(), RangeError> {
+    check_range(key, value, ok, allowed)?;
+    if value.abs() > MAX_MAGNITUDE {
+        return Err(RangeError {
+            key: key.into(),
+            value,
+            allowed: format!("{allowed}, and |value| ≤ {MAX_MAGNITUDE:e}"),
+            reason: "beyond any gear pair".into(),
+        });
+    }
+    Ok(())
+}
+
 impl Structure {
+    /// The undamped support resonance that a harmonic of Ω sits on (docs/model.md §3.1.3): the
+    /// first `(h, √k)` with h ≤ `harmonics`, an oscillator with c = 0 and |(hΩ)² − k| ≤ `rel`·k.
+    /// There the condensed supports are singular; a solve failure near it is explained by it.
+    pub fn undamped_resonance(
+        &self,
+        omega: f64,
+        harmonics: usize,
+        rel: f64,
+    ) -> Option<(usize, f64)> {
+        (1..=harmonics).find_map(|h| {
+            let w2 = (h as f64 * omega).powi(2);
+            self.oscillators
+                .iter()
+                .find(|o| o.c == 0.0 && (w2 - o.k).abs() <= rel * o.k)
+                .map(|o| (h, o.k.sqrt()))
+        })
+    }
+
     /// Number of degrees of freedom (λ plus the oscillators).
     pub fn dofs(&self) -> usize {
         1 + self.oscillators.len()

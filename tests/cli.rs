@@ -86,7 +86,7 @@ fn bad_override_names_the_argument() {
     assert!(err.contains("secant") && err.contains("newton"), "{err}");
     let (ok, err) = sweep_text("override3", "", &["--set", "simulate.rtol=2"]);
     assert!(
-        !ok && err.contains("simulate.rtol") && err.contains("0 < rtol < 1"),
+        !ok && err.contains("simulate.rtol") && err.contains("rtol < 1"),
         "{err}"
     );
     let (ok, err) = sweep_text("override4", "", &["--set", "design.weights.peak=1"]);
@@ -153,7 +153,8 @@ fn sweep_writes_documented_outputs() {
         assert!(!line.contains("NaN") && !line.contains("inf"));
     }
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.join("sweep_summary.json")).unwrap())
+            .unwrap();
     assert_eq!(json["parameters"]["model"]["b"], 0.5);
     assert_eq!(json["parameters"]["solver"]["method"], "broyden");
     for key in ["folds", "jumps", "impacts"] {
@@ -246,7 +247,8 @@ fn map_writes_documented_outputs() {
     let b = std::fs::read_to_string(d.join("boundaries.csv")).unwrap();
     assert_eq!(b.lines().next().unwrap(), "fpm,omega,kind,below,above");
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.join("map_summary.json")).unwrap())
+            .unwrap();
     let total: u64 = json["counts"]
         .as_object()
         .unwrap()
@@ -535,7 +537,7 @@ fn design_problems_are_validated() {
         !ok && err.contains("design.variables.b") && err.contains("-0.1"),
         "{err}"
     );
-    // A sweep that does not cover its range says so (and in summary.json); a step cap that
+    // A sweep that does not cover its range says so (and in sweep_summary.json); a step cap that
     // cannot move the branch is rejected, its value shown as typed.
     let (ok, err) = sweep_text("cover", "", &["--set", "sweep.omega_min=0.6"]);
     assert!(
@@ -546,7 +548,7 @@ fn design_problems_are_validated() {
         &std::fs::read_to_string(
             std::env::temp_dir()
                 .join(format!("gearopt-cli-cover-{}", std::process::id()))
-                .join("out/summary.json"),
+                .join("out/sweep_summary.json"),
         )
         .unwrap(),
     )
@@ -746,7 +748,7 @@ fn convert_and_physical_outputs() {
     let plain = std::fs::read_to_string(d.join("nondim/branch.csv")).unwrap();
     assert!(!plain.lines().next().unwrap().contains("pinion_rpm"));
     let j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("phys/summary.json")).unwrap())
+        serde_json::from_str(&std::fs::read_to_string(d.join("phys/sweep_summary.json")).unwrap())
             .unwrap();
     assert!(j["physical"]["max_dynamic_factor"].as_f64().unwrap() > 1.0);
     // A non-dimensional problem has nothing to convert.
@@ -780,4 +782,53 @@ fn out_is_checked_before_any_work() {
         );
     }
     assert_eq!(std::fs::read_to_string(&f).unwrap(), "x");
+}
+
+/// Commands sharing a folder write disjoint names; each run's set is listed in its manifest,
+/// written last, which stops matching when a file of the set is replaced (issue 15, item 6).
+#[test]
+fn commands_share_a_folder_and_each_run_has_a_manifest() {
+    use gearopt::io::read_manifest;
+    let d = temp_dir("manifest");
+    let p = paper_path();
+    let p = p.to_str().unwrap();
+    let o = d.to_str().unwrap();
+    let (ok, _, err) = run(&["sweep", p, "--out", o, "--quiet"]);
+    assert!(ok, "{err}");
+    let sweep = read_manifest(&d, "sweep").unwrap();
+    let (ok, _, err) = run(&[
+        "map",
+        p,
+        "--y",
+        "b",
+        "--y-range",
+        "0.5,1.5",
+        "--grid",
+        "21x3",
+        "--out",
+        o,
+        "--quiet",
+    ]);
+    assert!(ok, "{err}");
+    let map = read_manifest(&d, "map").unwrap();
+    // The map did not touch the sweep's files: its manifest still matches them.
+    assert_eq!(read_manifest(&d, "sweep").unwrap(), sweep);
+    let names = |m: &gearopt::io::Manifest| -> Vec<String> {
+        m.files.iter().map(|f| f.name.clone()).collect()
+    };
+    assert!(names(&sweep).contains(&"sweep_summary.json".to_string()));
+    assert!(names(&map).contains(&"map_summary.json".to_string()));
+    assert!(names(&sweep).iter().all(|n| !names(&map).contains(n)));
+    // Every file the commands wrote is in a manifest (besides the manifests).
+    for e in std::fs::read_dir(&d).unwrap().flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        if !n.ends_with(".manifest.json") {
+            assert!(
+                names(&sweep).contains(&n) || names(&map).contains(&n),
+                "{n}"
+            );
+        }
+    }
+    std::fs::write(d.join("map.csv"), "omega,b,n,impacts,label\n").unwrap();
+    assert!(read_manifest(&d, "map").is_err());
 }

@@ -244,3 +244,50 @@ fn narrow_fold_pairs_are_not_stepped_over() {
     let rl = sweep(&loose.model, &loose.sweep).unwrap();
     assert_eq!(rl.folds.len(), r.folds.len());
 }
+
+/// Undamped supports (support_xi = 0) make the condensed supports singular where hΩ = √k
+/// (docs/model.md §3.1.3): a sweep steps across that Ω, and one started exactly there fails with
+/// the reason and the Ω (issue 15, item 7).
+#[test]
+fn undamped_support_resonance_is_crossed_or_named() {
+    use gearopt::response::SweepError;
+    let p = common::paper();
+    let mut m = p.model.clone();
+    m.support_xi = [[0.0; 3]; 2];
+    let r = sweep(&m, &p.sweep).unwrap();
+    assert!(r.coverage.complete(), "{:?}", r.coverage);
+    // Every k is 1 here: the branch passes Ω = 1 with finite values on both sides.
+    assert!(r.points.iter().any(|q| q.omega() < 1.0) && r.points.iter().any(|q| q.omega() > 1.0));
+    assert!(r
+        .points
+        .iter()
+        .all(|q| q.point.y.iter().all(|v| v.is_finite())));
+    for (form, omega, harmonic) in [(Form::Df, 1.0, 1), (Form::aft(5), 0.5, 2)] {
+        let mut cfg = p.sweep.clone();
+        cfg.form = form;
+        cfg.omega_min = omega;
+        match sweep(&m, &cfg) {
+            Err(e @ SweepError::UndampedResonance { .. }) => {
+                let SweepError::UndampedResonance {
+                    omega: w,
+                    harmonic: h,
+                    support_omega,
+                    ..
+                } = e
+                else {
+                    unreachable!()
+                };
+                assert_eq!((w, h, support_omega), (omega, harmonic, 1.0));
+                let text = e.to_string();
+                assert!(
+                    text.contains("support_xi") && text.contains("Ω = "),
+                    "{text}"
+                );
+            }
+            other => panic!(
+                "{form:?} at Ω = {omega}: {:?}",
+                other.map(|r| r.points.len())
+            ),
+        }
+    }
+}

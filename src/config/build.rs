@@ -66,6 +66,7 @@ pub(super) fn problem(file: ProblemFile, name: &str) -> Result<Problem, ProblemE
         operating,
         design,
         simulate,
+        origin: Default::default(),
     })
 }
 
@@ -169,6 +170,13 @@ fn form(
                     format!("{section}.harmonics"),
                     h as f64,
                     "1 with method = \"df\" (use method = \"aft\" for more)",
+                ));
+            }
+            if let Some(n) = samples {
+                return Err(RangeError::new(
+                    format!("{section}.samples"),
+                    n as f64,
+                    "only with method = \"aft\" (the first-order form has closed-form harmonics)",
                 ));
             }
             Form::Df

@@ -84,7 +84,11 @@ pub struct Override {
 impl Override {
     /// Parse `section.key=value` (value in TOML syntax, or a bare string if it is not one).
     pub fn set(arg: &str) -> Result<Override, ProblemError> {
-        let origin = format!("--set {arg}");
+        // A long value (a list of thousands of entries) is shown by its start only.
+        let origin = match arg.char_indices().nth(72) {
+            Some((i, _)) => format!("--set {}…", &arg[..i]),
+            None => format!("--set {arg}"),
+        };
         let err = |message: String| ProblemError::Override {
             origin: origin.clone(),
             message,
@@ -169,6 +173,34 @@ pub struct Problem {
     pub design: Option<DesignConfig>,
     /// Time-integration settings (section `[simulate]`).
     pub simulate: SteadySettings,
+    /// Where the problem came from, so that checks made after loading name what the user typed.
+    pub origin: Origin,
+}
+
+/// The file text and overrides a [`Problem`] was built from.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Origin {
+    pub file: String,
+    pub src: String,
+    pub overrides: Vec<Override>,
+}
+
+impl Problem {
+    /// The `[operating]` band, checked to lie inside the swept range (the design commands need
+    /// both; docs/model.md §12); an error names the `--set`, flag or file line responsible.
+    pub fn band(&self) -> Result<Band, ProblemError> {
+        let band = self.operating.ok_or_else(|| ProblemError::Parse {
+            file: self.origin.file.clone(),
+            message: "no operating band: add an [operating] section with omega_lo and omega_hi \
+                      (or rpm_lo and rpm_hi with [gear])"
+                .into(),
+        })?;
+        band.check_inside(&self.sweep).map_err(|e| {
+            let o = &self.origin;
+            attribute(ProblemError::from(e), &o.src, &o.file, &o.overrides)
+        })?;
+        Ok(band)
+    }
 }
 
 /// The 1-based line of `key` (`section.key` or `section.table.key`, possibly with a suffix like
@@ -229,7 +261,13 @@ pub fn parse_problem(
         doc.try_into()
             .map_err(|e: toml::de::Error| parse_err(e.message().to_string()))?
     };
-    build::problem(raw, name).map_err(|e| attribute(e, src, file, overrides))
+    let mut problem = build::problem(raw, name).map_err(|e| attribute(e, src, file, overrides))?;
+    problem.origin = Origin {
+        file: file.to_string(),
+        src: src.to_string(),
+        overrides: overrides.to_vec(),
+    };
+    Ok(problem)
 }
 
 /// Whether `text` contains `word` as a whole word (letters, digits and `_` delimit it).
@@ -264,9 +302,10 @@ fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> 
     // first, then where the key it conflicts with is.
     let section = bare.rsplit_once('.').map(|(s, _)| s).unwrap_or("");
     let conflicting = overrides.iter().rev().find(|o| {
-        o.key
-            .rsplit_once('.')
-            .is_some_and(|(s, k)| s == section && mentions(&message, k))
+        mentions(&message, &o.key)
+            || o.key
+                .rsplit_once('.')
+                .is_some_and(|(s, k)| s == section && mentions(&message, k))
     });
     if let Some(o) = conflicting {
         return ProblemError::Override {

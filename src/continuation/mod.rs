@@ -159,6 +159,18 @@ pub enum ContinuationError {
     Tangent { param: f64 },
 }
 
+impl ContinuationError {
+    /// The parameter value where the continuation failed.
+    pub fn param(&self) -> f64 {
+        match *self {
+            ContinuationError::Start { param, .. }
+            | ContinuationError::StepTooSmall { param, .. }
+            | ContinuationError::TooManySteps { param, .. }
+            | ContinuationError::Tangent { param } => param,
+        }
+    }
+}
+
 /// A traced branch and what it cost.
 #[derive(Clone, Debug, Default)]
 pub struct Branch {

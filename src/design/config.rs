@@ -338,6 +338,21 @@ impl DesignConfig {
             check_count(k, nx, 2, 4001)?;
             check_count(k, ny, 2, 4001)?;
         }
-        self.tolerances.validate(model, &self.variables)
+        self.tolerances.validate(model, &self.variables)?;
+        self.check_work(model)
+    }
+
+    /// The work the counts ask for, bounded before any starts (docs/model.md §13): the search's
+    /// sweeps in the design form and the safe ranges' in the verifying AFT form, each over every
+    /// tolerance scenario.
+    fn check_work(&self, model: &Model) -> Result<(), RangeError> {
+        let scenarios = crate::design::scenarios::scenarios(&self.tolerances, model).len() as f64;
+        let search = (self.particles * self.iterations) as f64;
+        crate::budget::check_sweeps("design.particles × design.iterations", search, &self.form)?;
+        crate::budget::check_sweeps(
+            "design.safe_grid × tolerance scenarios",
+            self.safe_grid as f64 * scenarios,
+            &Form::aft(self.verify_harmonics),
+        )
     }
 }

@@ -83,6 +83,151 @@ fn temporary_pid(name: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
+/// The files of one command's run, made visible together (docs/model.md §13): the command's
+/// manifest `NAME.manifest.json` is removed before the first file is written and written last,
+/// listing every file with its size and FNV-1a hash. A reader (or a rerun) trusts the files of a
+/// command only when [`read_manifest`] accepts its manifest; a run killed midway leaves none.
+pub struct OutputSet {
+    dir: PathBuf,
+    command: String,
+    files: Vec<ManifestFile>,
+}
+
+/// One file of a [`Manifest`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ManifestFile {
+    pub name: String,
+    pub bytes: u64,
+    /// FNV-1a 64-bit hash of the contents, hexadecimal.
+    pub fnv1a: String,
+}
+
+/// The manifest of one command's run in an output folder.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    pub command: String,
+    pub gearopt: String,
+    pub files: Vec<ManifestFile>,
+}
+
+impl OutputSet {
+    /// Start the run of `command` in `dir`: its previous manifest is removed first.
+    pub fn begin(dir: &Path, command: &str) -> Result<OutputSet, OutputError> {
+        let path = manifest_path(dir, command);
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(io_error(&path, e)),
+        }
+        Ok(OutputSet {
+            dir: dir.to_path_buf(),
+            command: command.to_string(),
+            files: Vec::new(),
+        })
+    }
+
+    /// Write one file of the set atomically; a text file holding a non-finite token (NaN, inf)
+    /// is refused.
+    pub fn write(&mut self, name: &str, contents: &[u8]) -> Result<(), OutputError> {
+        if let Some((line, token)) = non_finite_token(contents) {
+            return Err(OutputError::NonFiniteToken {
+                what: name.to_string(),
+                token,
+                line,
+            });
+        }
+        write_atomic(&self.dir.join(name), contents)?;
+        self.files.retain(|f| f.name != name);
+        self.files.push(ManifestFile {
+            name: name.to_string(),
+            bytes: contents.len() as u64,
+            fnv1a: format!("{:016x}", fnv1a(contents)),
+        });
+        Ok(())
+    }
+
+    /// Write `files` as the whole set of `command`'s run in `dir`.
+    pub fn write_all(
+        dir: &Path,
+        command: &str,
+        files: &[(&str, Vec<u8>)],
+    ) -> Result<(), OutputError> {
+        let mut set = OutputSet::begin(dir, command)?;
+        for (name, bytes) in files {
+            set.write(name, bytes)?;
+        }
+        set.finish()
+    }
+
+    /// The path of a file of the set.
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// Write the manifest: the set is complete.
+    pub fn finish(self) -> Result<(), OutputError> {
+        let m = Manifest {
+            command: self.command.clone(),
+            gearopt: env!("CARGO_PKG_VERSION").to_string(),
+            files: self.files,
+        };
+        let json = crate::report::to_json("manifest", &m)?;
+        write_atomic(&manifest_path(&self.dir, &self.command), json.as_bytes())
+    }
+}
+
+fn manifest_path(dir: &Path, command: &str) -> PathBuf {
+    dir.join(format!("{command}.manifest.json"))
+}
+
+/// The manifest of `command` in `dir`, checked against the files: an error when it is missing
+/// (the run did not finish) or a file's size or hash differs (it was replaced since).
+pub fn read_manifest(dir: &Path, command: &str) -> Result<Manifest, OutputError> {
+    let path = manifest_path(dir, command);
+    let text = std::fs::read_to_string(&path).map_err(|e| io_error(&path, e))?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| OutputError::Serialise {
+        what: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    for f in &m.files {
+        let p = dir.join(&f.name);
+        let bytes = std::fs::read(&p).map_err(|e| io_error(&p, e))?;
+        if bytes.len() as u64 != f.bytes || format!("{:016x}", fnv1a(&bytes)) != f.fnv1a {
+            return Err(io_error(
+                &p,
+                std::io::Error::other(format!(
+                    "not the file the {command} run wrote (size or hash differ from {})",
+                    path.display()
+                )),
+            ));
+        }
+    }
+    Ok(m)
+}
+
+/// FNV-1a, 64 bits: a cheap fingerprint of a file (not a cryptographic hash).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The first non-finite token of a text file (`NaN`, `inf`, `infinity`, any case, as a whole
+/// word), with its line; `None` for binary contents (a PNG) and clean text.
+pub fn non_finite_token(contents: &[u8]) -> Option<(usize, String)> {
+    let text = std::str::from_utf8(contents).ok()?;
+    for (n, line) in text.lines().enumerate() {
+        let words = line.split(|c: char| !(c.is_alphanumeric() || c == '_'));
+        for w in words {
+            let l = w.to_ascii_lowercase();
+            if l == "nan" || l == "inf" || l == "infinity" {
+                return Some((n + 1, w.to_string()));
+            }
+        }
+    }
+    None
+}
+
 /// An append-only text file: every line is written by one `write` call and synced, so that a
 /// process killed at any moment leaves whole lines plus at most one unterminated last line,
 /// which the next [`LineLog::open`] removes.
@@ -165,6 +310,34 @@ mod tests {
         assert!(mine.exists() && other.exists());
         assert_eq!(temporary_pid(".summary.json.tmp123"), Some(123));
         assert_eq!(temporary_pid("summary.json"), None);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_set_is_trusted_only_when_complete_and_unchanged() {
+        let d = std::env::temp_dir().join(format!("gearopt-io-set-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let mut set = OutputSet::begin(&d, "sweep").unwrap();
+        set.write("a.csv", b"x,y\n1,2\n").unwrap();
+        // Refused: a non-finite token, in any case, as a word; words containing it are fine.
+        for bad in ["x\n1,NaN\n", "v = -inf", "Infinity"] {
+            assert!(set.write("b.csv", bad.as_bytes()).is_err(), "{bad}");
+        }
+        assert_eq!(non_finite_token(b"information, nanometre, 1e-9"), None);
+        // Not finished: no manifest, nothing to trust.
+        assert!(read_manifest(&d, "sweep").is_err());
+        set.write("b.png", &[0x89, b'P', b'N', b'G', 0xff]).unwrap();
+        set.finish().unwrap();
+        let m = read_manifest(&d, "sweep").unwrap();
+        assert_eq!(m.files.len(), 2);
+        // A rerun removes the manifest before writing; a file replaced since is detected.
+        std::fs::write(d.join("a.csv"), "x,y\n1,3\n").unwrap();
+        assert!(read_manifest(&d, "sweep").is_err());
+        let again = OutputSet::begin(&d, "sweep").unwrap();
+        assert!(!d.join("sweep.manifest.json").exists());
+        again.finish().unwrap();
+        assert!(read_manifest(&d, "sweep").unwrap().files.is_empty());
         let _ = std::fs::remove_dir_all(&d);
     }
 }

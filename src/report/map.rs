@@ -1,4 +1,4 @@
-//! Outputs of a solution-domain map: `map.csv`, `boundaries.csv`, `summary.json`, the
+//! Outputs of a solution-domain map: `map.csv`, `boundaries.csv`, `map_summary.json`, the
 //! picture's data and the text summary.
 
 use super::response::Parameters;

@@ -28,6 +28,12 @@ pub enum OutputError {
         column: String,
         row: usize,
     },
+    #[error("refusing to write {what}: the non-finite token `{token}` on line {line}")]
+    NonFiniteToken {
+        what: String,
+        token: String,
+        line: usize,
+    },
     #[error("cannot serialise {what}: {message}")]
     Serialise { what: String, message: String },
     #[error("cannot draw {what}: {source}")]

@@ -1,4 +1,4 @@
-//! Outputs of a frequency sweep: `branch.csv`, `summary.json`, the picture's data, the text
+//! Outputs of a frequency sweep: `branch.csv`, `sweep_summary.json`, the picture's data, the text
 //! summary, and `validation.csv` of `sweep --validate`.
 
 use super::units::Units;
@@ -180,7 +180,7 @@ struct SweepSummary<'a> {
     elapsed_ms: f64,
 }
 
-/// `summary.json` of a sweep (fields in the README).
+/// `sweep_summary.json` of a sweep (fields in the README).
 pub fn sweep_summary_json(
     problem: &Problem,
     r: &FrequencyResponse,
@@ -221,7 +221,7 @@ pub fn sweep_summary_json(
         }
     });
     to_json(
-        "summary.json",
+        "sweep_summary.json",
         &SweepSummary {
             problem: &problem.name,
             parameters: Parameters::of(problem),

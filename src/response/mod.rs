@@ -243,6 +243,17 @@ pub enum SweepError {
         model: String,
         source: continuation::ContinuationError,
     },
+    #[error(
+        "{source}: at Ω = {omega} harmonic {harmonic} is on the undamped support resonance \
+         hΩ = √k = {support_omega} (support_xi = 0), where the condensed supports are singular \
+         (docs/model.md §3.1.3); give that support_xi > 0 or start the sweep at another Ω"
+    )]
+    UndampedResonance {
+        omega: f64,
+        harmonic: usize,
+        support_omega: f64,
+        source: Box<SweepError>,
+    },
     #[error(transparent)]
     Stability(#[from] StabilityError),
     #[error("{source}; tried again with {tried:?} AFT samples per period, which stalled too")]
@@ -312,13 +323,34 @@ fn start_solution(model: &Model, cfg: &SweepConfig) -> Result<(Hbm, Vec<f64>), S
     let mut sys = Hbm::new(model, &cfg.form);
     let mut x = sys.linear_guess(cfg.omega_min);
     continuation::solve_at(&mut sys, &mut x, cfg.omega_min, &cfg.solver).map_err(|e| {
-        SweepError::Start {
-            omega: cfg.omega_min,
-            model: model.describe(),
-            source: e,
-        }
+        explained(
+            &sys,
+            cfg.omega_min,
+            SweepError::Start {
+                omega: cfg.omega_min,
+                model: model.describe(),
+                source: e,
+            },
+        )
     })?;
     Ok((sys, x))
+}
+
+/// `e`, explained by the undamped support resonance at Ω = `omega` where there is one
+/// (docs/model.md §3.1.3).
+fn explained(sys: &Hbm, omega: f64, e: SweepError) -> SweepError {
+    match sys
+        .structure()
+        .undamped_resonance(omega, sys.harmonics(), 1e-6)
+    {
+        Some((harmonic, support_omega)) => SweepError::UndampedResonance {
+            omega,
+            harmonic,
+            support_omega,
+            source: Box::new(e),
+        },
+        None => e,
+    }
 }
 
 /// The continuation part of [`sweep`] alone (no stability, no events besides folds): the
@@ -347,9 +379,13 @@ pub(crate) fn trace_from(
     )
     .with_focus(cfg.focus())
     .trace_observed(x, omega, direction, observe)
-    .map_err(|e| SweepError::Continuation {
-        model: sys.model().describe(),
-        source: e,
+    .map_err(|e| {
+        let at = e.param();
+        let e = SweepError::Continuation {
+            model: sys.model().describe(),
+            source: e,
+        };
+        explained(sys, at, e)
     })
 }
 

@@ -194,10 +194,7 @@ fn design_of(study: &Study, case: &Case) -> DesignConfig {
 
 /// The case's operating band, inside its swept range (as `safe-range` and `optimise` check).
 fn band_of(case: &Case) -> Result<crate::design::Band, Failed> {
-    let p = &case.problem;
-    let band = p.operating.ok_or("no [operating] band")?;
-    band.check_inside(&p.sweep).map_err(|e| e.to_string())?;
-    Ok(band)
+    case.problem.band().map_err(|e| e.to_string().into())
 }
 
 fn safe_range_case(

@@ -88,8 +88,8 @@ impl Tolerances {
         setting(
             "simulate.rtol",
             self.rtol,
-            |v| v > 0.0 && v < 1.0,
-            "0 < rtol < 1",
+            |v| (1e-14..1.0).contains(&v),
+            "1e-14 <= rtol < 1 (below that the double precision cannot follow)",
         )?;
         setting("simulate.atol", self.atol, |v| v > 0.0, "atol > 0")?;
         setting(
@@ -101,8 +101,8 @@ impl Tolerances {
         setting(
             "simulate.max_steps",
             self.max_steps as f64,
-            |v| v >= 10.0,
-            "max_steps >= 10",
+            |v| (10.0..=1e8).contains(&v),
+            "10 <= max_steps <= 1e8",
         )
     }
 }
@@ -221,8 +221,8 @@ impl SteadySettings {
         setting(
             "simulate.max_periods",
             self.max_periods as f64,
-            |v| v >= 1.0,
-            "max_periods >= 1",
+            |v| (1.0..=1e5).contains(&v),
+            "1 <= max_periods <= 100000 (≈ 0.1 ms of integration per period)",
         )?;
         setting(
             "simulate.max_order",

@@ -3,7 +3,7 @@
 use crate::{map, optimise, simulate, study};
 use gearopt::config::{load_problem_with, Override, Problem};
 use gearopt::hbm::Hbm;
-use gearopt::io::write_atomic;
+use gearopt::io::OutputSet;
 use gearopt::report::response;
 use gearopt::response::sweep;
 
@@ -30,7 +30,7 @@ pub enum Command {
     /// Frequency response over [omega_min, omega_max]: one continuation branch through every
     /// fold, with stability, impact index, jumps, peak and impact intervals.
     ///
-    /// Writes DIR/branch.csv (one row per branch point) and DIR/summary.json, and prints a
+    /// Writes DIR/branch.csv (one row per branch point) and DIR/sweep_summary.json, and prints a
     /// short summary.
     Sweep(SweepArgs),
     /// Parameter solution domain structure: the state n/I (number of stable solutions / their
@@ -38,7 +38,7 @@ pub enum Command {
     ///
     /// One continuation in Ω per value of PARAM (rows in parallel), extra starts for isolated
     /// branches, boundaries located on the branches. Writes DIR/map.csv, DIR/boundaries.csv,
-    /// DIR/summary.json, DIR/map.png and DIR/map.svg. Plane settings come from the problem
+    /// DIR/map_summary.json, DIR/map.png and DIR/map.svg. Plane settings come from the problem
     /// file's [map] section; these options override them.
     Map(map::MapArgs),
     /// Direct time integration of the 7-DOF equations: steady state at one Ω (from rest or from
@@ -123,10 +123,10 @@ pub struct SolveArgs {
     #[arg(long, value_enum)]
     pub method: Option<MethodArg>,
     /// Number of harmonics for --method aft (overrides sweep.harmonics; 1..=32).
-    #[arg(long, value_name = "H", allow_negative_numbers = true)]
+    #[arg(long, value_name = "H", allow_hyphen_values = true)]
     pub harmonics: Option<usize>,
     /// AFT time samples per period, a power of two (overrides sweep.samples).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub samples: Option<usize>,
 }
 
@@ -137,8 +137,9 @@ pub struct SweepArgs {
     #[command(flatten)]
     pub solve: SolveArgs,
     /// After the sweep, integrate in time from N harmonic-balance solutions spread over the
-    /// stable parts of the branch and compare (writes DIR/validation.csv).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    /// stable parts of the branch and compare (writes DIR/validation.csv); 1 ..= 10000, at most
+    /// every stable point.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub validate: Option<usize>,
 }
 
@@ -182,9 +183,8 @@ impl SolveArgs {
 
 /// A count typed as a flag, as an override of `key`.
 pub fn count_flag(flag: &str, n: usize, key: &str) -> Override {
-    let value = i64::try_from(n)
-        .map(toml::Value::Integer)
-        .unwrap_or_else(|_| toml::Value::String(n.to_string()));
+    // Beyond i64 a count is out of every range anyway: checked as the largest TOML integer.
+    let value = toml::Value::Integer(i64::try_from(n).unwrap_or(i64::MAX));
     Override::flag(flag, &n.to_string(), key, value)
 }
 
@@ -234,6 +234,9 @@ pub fn out_dir(args: &ProblemArgs, problem: &Problem) -> Result<PathBuf> {
     Ok(dir)
 }
 
+/// Most time-domain checks `sweep --validate` may ask for (each is a steady-state integration).
+const MAX_VALIDATE: usize = 10_000;
+
 /// Run the command line; returns the process exit code.
 pub fn run(cli: Cli) -> Result<i32> {
     match cli.command {
@@ -248,6 +251,9 @@ pub fn run(cli: Cli) -> Result<i32> {
 }
 
 fn run_sweep(a: &SweepArgs) -> Result<i32> {
+    if let Some(n) = a.validate.filter(|n| !(1..=MAX_VALIDATE).contains(n)) {
+        bail!("--validate {n}: must be an integer 1 ..= {MAX_VALIDATE}");
+    }
     let problem = load(&a.problem, a.solve.overrides())?;
     let dir = out_dir(&a.problem, &problem)?;
     let t = Instant::now();
@@ -269,19 +275,20 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
                 .into_bytes(),
         ),
         (
-            "summary.json",
+            "sweep_summary.json",
             response::sweep_summary_json(&problem, &resp, elapsed)?.into_bytes(),
         ),
         ("sweep.png", png),
         ("sweep.svg", svg.into_bytes()),
     ];
+    let mut set = OutputSet::begin(&dir, "sweep")?;
     for (name, bytes) in &files {
-        write_atomic(&dir.join(name), bytes)?;
+        set.write(name, bytes)?;
     }
     if !a.problem.quiet {
         print!("{}", response::sweep_text(&problem, &resp, elapsed));
         println!(
-            "wrote {}/{{branch.csv, summary.json, sweep.png, sweep.svg}}",
+            "wrote {}/{{branch.csv, sweep_summary.json, sweep.png, sweep.svg}}",
             dir.display()
         );
     }
@@ -314,12 +321,18 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
     if let Some(n) = a.validate {
         let t = Instant::now();
         let val = gearopt::crosscheck::validate(&problem.model, &sys, &resp, n, &problem.simulate);
-        let file = dir.join("validation.csv");
-        write_atomic(
-            &file,
+        let file = set.path("validation.csv");
+        set.write(
+            "validation.csv",
             response::validation_csv(&val.points, gearopt::report::units::Units::of(&problem))?
                 .as_bytes(),
         )?;
+        let checked = val.points.len() + val.failures.len();
+        if checked < n {
+            eprintln!(
+                "warning: --validate {n}: the branch has {checked} stable points; all were checked"
+            );
+        }
         for (omega, why) in &val.failures {
             eprintln!("warning: validation at Ω = {omega} failed: {why}");
         }
@@ -329,6 +342,7 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
             response::validation_text(&val, ms, &file.display().to_string())
         );
     }
+    set.finish()?;
     Ok(0)
 }
 
@@ -369,10 +383,17 @@ fn run_convert(a: &ConvertArgs) -> Result<i32> {
     let file = gearopt::config::equivalent_model_file(&src, &problem)
         .context("cannot write the equivalent problem file")?;
     let dir = out_dir(&a.problem, &problem)?;
-    let model_file = dir.join(format!("{}.model.toml", problem.name));
-    write_atomic(&model_file, file.as_bytes())?;
+    let model_name = format!("{}.model.toml", problem.name);
+    let model_file = dir.join(&model_name);
     let json = gearopt::report::to_json("conversion.json", &phys.conversion)?;
-    write_atomic(&dir.join("conversion.json"), json.as_bytes())?;
+    OutputSet::write_all(
+        &dir,
+        "convert",
+        &[
+            (&model_name, file.into_bytes()),
+            ("conversion.json", json.into_bytes()),
+        ],
+    )?;
     if !a.problem.quiet {
         print!(
             "{}",

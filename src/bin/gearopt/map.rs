@@ -4,7 +4,7 @@ use crate::cli::{count_flag, load, out_dir, progress_bar, range_flag, ProblemArg
 use anyhow::{Context, Result};
 use clap::Args;
 use gearopt::config::Override;
-use gearopt::io::write_atomic;
+use gearopt::io::OutputSet;
 use gearopt::report::map as report;
 use gearopt::report::to_json;
 use std::time::Instant;
@@ -27,10 +27,10 @@ pub struct MapArgs {
     #[arg(long = "x-range", value_name = "LO,HI", allow_hyphen_values = true)]
     pub x_range: Option<String>,
     /// Grid points in Ω and in the parameter (overrides map.grid; default 201x101).
-    #[arg(long, value_name = "NXxNY")]
+    #[arg(long, value_name = "NXxNY", allow_hyphen_values = true)]
     pub grid: Option<String>,
     /// Extra starts per row for isolated branches, 0 to disable (overrides map.extra_starts).
-    #[arg(long = "extra-starts", value_name = "K", allow_negative_numbers = true)]
+    #[arg(long = "extra-starts", value_name = "K", allow_hyphen_values = true)]
     pub extra_starts: Option<usize>,
 }
 
@@ -99,25 +99,23 @@ pub fn run_map(a: &MapArgs) -> Result<i32> {
         ("map.csv", map_csv.into_bytes()),
         ("boundaries.csv", boundaries_csv.into_bytes()),
         (
-            "summary.json",
-            to_json("summary.json", &summary)?.into_bytes(),
+            "map_summary.json",
+            to_json("map_summary.json", &summary)?.into_bytes(),
         ),
         ("map.png", png),
         ("map.svg", svg.into_bytes()),
     ];
-    for (name, bytes) in &files {
-        write_atomic(&dir.join(name), bytes)?;
-    }
+    OutputSet::write_all(&dir, "map", &files)?;
     if !a.problem.quiet {
         print!("{}", summary.text(&cfg));
         println!(
-            "wrote {}/{{map.csv, boundaries.csv, summary.json, map.png, map.svg}}",
+            "wrote {}/{{map.csv, boundaries.csv, map_summary.json, map.png, map.svg}}",
             dir.display()
         );
     }
     if let Some(first) = summary.failed_rows.first() {
         eprintln!(
-            "warning: {} rows failed (label `?`); see summary.json failed_rows; first: {}",
+            "warning: {} rows failed (label `?`); see map_summary.json failed_rows; first: {}",
             summary.failed_rows.len(),
             first.error
         );

@@ -4,12 +4,11 @@
 use crate::cli::{load, out_dir, range_flag, ProblemArgs};
 use anyhow::{bail, Result};
 use clap::Args;
-use gearopt::config::{Override, Problem};
+use gearopt::config::Override;
 use gearopt::design::optimise::default_b_range;
-use gearopt::design::{decide, Band, DesignConfig, Proposal, Status};
-use gearopt::io::write_atomic;
+use gearopt::design::{decide, DesignConfig, Proposal, Status};
+use gearopt::io::OutputSet;
 use gearopt::report::{design as report, design_md};
-use std::path::Path;
 use std::time::Instant;
 
 /// Exit code when no design can be recommended (infeasible, or none passed verification).
@@ -19,8 +18,10 @@ pub const EXIT_NO_DESIGN: i32 = 3;
 pub struct OptimiseArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
-    /// Seed of the global search (overrides design.seed); equal seeds give equal results.
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    /// Seed of the global search, 0 ..= 9223372036854775807 (overrides design.seed); equal seeds
+    /// give equal results.
+    #[arg(long, value_name = "S", allow_hyphen_values = true,
+          value_parser = clap::value_parser!(u64).range(0..=i64::MAX as u64))]
     pub seed: Option<u64>,
 }
 
@@ -29,30 +30,17 @@ pub struct SafeRangeArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
     /// Static load at which to scan (overrides model.fpm).
-    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
     pub fpm: Option<f64>,
     /// Backlash range to scan [default: the bounds of design variable b, else 0.1,2.0].
     #[arg(long = "b-range", value_name = "LO,HI", allow_hyphen_values = true)]
     pub b_range: Option<String>,
     /// Scan points (overrides design.safe_grid).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub grid: Option<usize>,
     /// Bisection tolerance of the boundaries (overrides design.safe_tol).
-    #[arg(long, value_name = "T", allow_negative_numbers = true)]
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
     pub tol: Option<f64>,
-}
-
-fn band_of(problem: &Problem, file: &Path) -> Result<Band> {
-    let band = problem.operating.ok_or_else(|| {
-        anyhow::anyhow!(
-            "{}: no operating band: add an [operating] section with omega_lo and omega_hi \
-             (or rpm_lo and rpm_hi with [gear])",
-            file.display()
-        )
-    })?;
-    band.check_inside(&problem.sweep)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
-    Ok(band)
 }
 
 pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
@@ -60,7 +48,7 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
     if let Some(f) = a.fpm {
         extra.push(Override::flag(
             "--fpm",
-            &f.to_string(),
+            &gearopt::check::shown(f),
             "model.fpm",
             f.into(),
         ));
@@ -76,7 +64,7 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
         extra.push(Override::flag("--b-range", r, "map.param", "b".into()));
     }
     let problem = load(&a.problem, extra)?;
-    let band = band_of(&problem, &a.problem.problem)?;
+    let band = problem.band()?;
     let mut d = problem
         .design
         .clone()
@@ -114,9 +102,13 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
     let dec = decide(&proposal, &problem.sweep, &band, &d);
     let elapsed = t.elapsed().as_secs_f64() * 1e3;
     bar.finish_and_clear();
-    write_atomic(
-        &dir.join("safe_range.json"),
-        report::safe_range_json(&problem, &band, &dec, elapsed)?.as_bytes(),
+    OutputSet::write_all(
+        &dir,
+        "safe_range",
+        &[(
+            "safe_range.json",
+            report::safe_range_json(&problem, &band, &dec, elapsed)?.into_bytes(),
+        )],
     )?;
     if !a.problem.quiet {
         print!(
@@ -174,7 +166,7 @@ pub fn run_optimise(a: &OptimiseArgs) -> Result<i32> {
         ));
     }
     let problem = load(&a.problem, extra)?;
-    let band = band_of(&problem, &a.problem.problem)?;
+    let band = problem.band()?;
     let Some(design) = problem.design.clone() else {
         bail!(
             "{}: no design problem: add a [design] section with [design.variables]",
@@ -207,11 +199,13 @@ pub fn run_optimise(a: &OptimiseArgs) -> Result<i32> {
     let names: Vec<String> = pictures.iter().map(|(n, _)| n.clone()).collect();
     let md = design_md::report_md(&problem, &band, &design, &out, &names, elapsed);
     let json = report::report_json(&problem, &band, &design, &out, elapsed)?;
+    let mut set = OutputSet::begin(&dir, "optimise")?;
     for (name, bytes) in &pictures {
-        write_atomic(&dir.join(name), bytes)?;
+        set.write(name, bytes)?;
     }
-    write_atomic(&dir.join("report.json"), json.as_bytes())?;
-    write_atomic(&dir.join("report.md"), md.as_bytes())?;
+    set.write("report.json", json.as_bytes())?;
+    set.write("report.md", md.as_bytes())?;
+    set.finish()?;
     if !a.problem.quiet {
         print!(
             "{}",

@@ -5,7 +5,7 @@ use crate::cli::{load, out_dir, ProblemArgs, SolveArgs};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use gearopt::hbm::{basis, Hbm};
-use gearopt::io::write_atomic;
+use gearopt::io::OutputSet;
 use gearopt::report::timedomain as report;
 use gearopt::response::sweep;
 use gearopt::timedomain::{self, ramp, state_from_hbm, static_state, Simulator, SteadySettings};
@@ -18,14 +18,14 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub solve: SolveArgs,
     /// Excitation frequency Ω (mesh frequency / natural frequency); required unless --sweep.
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
     pub omega: Option<f64>,
     /// Periods of the steady state written to time.csv.
     #[arg(
         long,
         value_name = "N",
         default_value_t = 4,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub periods: usize,
     /// Samples per period in time.csv.
@@ -33,7 +33,7 @@ pub struct SimulateArgs {
         long = "samples-per-period",
         value_name = "M",
         default_value_t = 128,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub samples_per_period: usize,
     /// Periods of the stroboscopic (Poincaré) section written to poincare.csv.
@@ -41,13 +41,13 @@ pub struct SimulateArgs {
         long = "poincare-periods",
         value_name = "N",
         default_value_t = 128,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub poincare_periods: usize,
     /// Start from harmonic-balance solution K at Ω (0-based, in branch order; a sweep of the
     /// problem is run first and its solutions at Ω are listed) instead of the static contact
     /// state. Without K: the first.
-    #[arg(long = "from-branch", value_name = "K", num_args = 0..=1, default_missing_value = "0", allow_negative_numbers = true)]
+    #[arg(long = "from-branch", value_name = "K", num_args = 0..=1, default_missing_value = "0")]
     pub from_branch: Option<usize>,
     /// Up-sweep then down-sweep in Ω over [sweep.omega_min, sweep.omega_max] by time
     /// integration alone, each point started from the previous final state; writes ramp.csv.
@@ -58,7 +58,7 @@ pub struct SimulateArgs {
         long,
         value_name = "N",
         default_value_t = 100,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub points: usize,
 }
@@ -134,9 +134,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
             report::steady_json(&steady, label.clone(), units)?.into_bytes(),
         ),
     ];
-    for (name, bytes) in &files {
-        write_atomic(&dir.join(name), bytes)?;
-    }
+    OutputSet::write_all(&dir, "simulate", &files)?;
     if !a.problem.quiet {
         println!(
             "gearopt simulate: Ω = {w} from the {label}: {} in {:.1} ms ({} periods, {} variational)",
@@ -259,9 +257,13 @@ fn run_ramp(
     .context("time-integration ramp")?;
     bar.finish_and_clear();
     let elapsed = t.elapsed().as_secs_f64();
-    write_atomic(
-        &dir.join("ramp.csv"),
-        report::ramp_csv(&r, gearopt::report::units::Units::of(problem))?.as_bytes(),
+    OutputSet::write_all(
+        dir,
+        "simulate_ramp",
+        &[(
+            "ramp.csv",
+            report::ramp_csv(&r, gearopt::report::units::Units::of(problem))?.into_bytes(),
+        )],
     )?;
     if !a.problem.quiet {
         let h = r.hysteresis();

@@ -3,7 +3,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use gearopt::io::{read_lines, write_atomic, LineLog};
+use gearopt::io::{read_lines, write_atomic, LineLog, OutputSet};
 use gearopt::report::study as report;
 use gearopt::study::outcome::{completeness, unique};
 use gearopt::study::run::{run_cases, CaseRecord, RunCounts};
@@ -42,11 +42,11 @@ pub struct RunArgs {
     pub out: Option<PathBuf>,
     /// Run only shard K of N (K = 1..N): every N-th case from the K-th. Inside a Slurm array
     /// task the shard comes from SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT.
-    #[arg(long, value_name = "K/N")]
+    #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
     pub shard: Option<String>,
     /// Write a ready sbatch array script of N tasks into DIR (absolute paths) and print how to
     /// submit and merge, instead of running.
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub slurm: Option<usize>,
     /// Run although DIR holds results of a different version of the study (records of cases
     /// that are no longer in the study are dropped).
@@ -251,24 +251,28 @@ fn finish(
         ..study.clone()
     };
     let c = completeness(&sub, records);
-    write_atomic(
-        &out.join("results.csv"),
+    // The summary files are one set (study.manifest.json written last); results.jsonl and
+    // study.json are the resumable record of the cases.
+    let mut set = OutputSet::begin(out, "study")?;
+    set.write(
+        "results.csv",
         report::results_csv(study, records).as_bytes(),
     )?;
-    write_atomic(
-        &out.join("summary.json"),
+    set.write(
+        "summary.json",
         report::summary_json(study, records, &c, elapsed_ms)?.as_bytes(),
     )?;
     let pics = report::pictures(study, records)?;
     let mut names = Vec::new();
     for (file, png, caption) in pics {
-        write_atomic(&out.join(&file), &png)?;
+        set.write(&file, &png)?;
         names.push((file, caption));
     }
-    write_atomic(
-        &out.join("report.md"),
+    set.write(
+        "report.md",
         report::report_md(study, records, &c, &names, elapsed_ms).as_bytes(),
     )?;
+    set.finish()?;
     if !quiet {
         println!(
             "gearopt study {}: {} of {} cases recorded ({} failed, {} missing) in {:.1} s; wrote {}/{{results.csv, results.jsonl, summary.json, report.md{}}}",
