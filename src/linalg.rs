@@ -43,10 +43,37 @@ pub fn solve_complex(a: &[Complex64], n: usize, b: &mut [Complex64]) -> bool {
 pub fn solve_complex_many(a: &[Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
     assert_eq!(a.len(), n * n);
     assert_eq!(b.len(), n * m);
+    // The split rows live in a per-thread workspace: this solve runs at every characteristic-
+    // matrix evaluation of the stability continuation, and must not allocate there.
+    thread_local! {
+        static WORK: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
+            const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    }
+    WORK.with(|w| match w.try_borrow_mut() {
+        Ok(mut w) => {
+            let (re, im) = &mut *w;
+            solve_split(a, n, b, m, re, im)
+        }
+        // Re-entered (never in this crate): a fresh workspace.
+        Err(_) => solve_split(a, n, b, m, &mut Vec::new(), &mut Vec::new()),
+    })
+}
+
+/// [`solve_complex_many`] on the workspaces `re`, `im` (resized as needed).
+fn solve_split(
+    a: &[Complex64],
+    n: usize,
+    b: &mut [Complex64],
+    m: usize,
+    re: &mut Vec<f64>,
+    im: &mut Vec<f64>,
+) -> bool {
     // Rows of the augmented matrix [A | B], split: width n + m.
     let w = n + m;
-    let mut re = vec![0.0; n * w];
-    let mut im = vec![0.0; n * w];
+    re.clear();
+    re.resize(n * w, 0.0);
+    im.clear();
+    im.resize(n * w, 0.0);
     for r in 0..n {
         for c in 0..n {
             re[r * w + c] = a[r * n + c].re;

@@ -616,6 +616,14 @@ fn bounded(
     Ok(())
 }
 
+/// One oscillator's entries of [`DynamicStiffness`] (λ row, oscillator row, diagonal).
+#[derive(Clone, Copy, Debug)]
+struct OscillatorBlocks {
+    lo: Complex64,
+    ol: Complex64,
+    oo: Complex64,
+}
+
 impl Structure {
     /// The undamped support resonance that a harmonic of Ω sits on (docs/model.md §3.1.3): the
     /// first `(h, √k)` with h ≤ `harmonics`, an oscillator with c = 0 and |(hΩ)² − k| ≤ `rel`·k.
@@ -657,41 +665,61 @@ impl Structure {
     /// derivative with respect to σ. At σ = iω this is the dynamic stiffness `D(iω)`; Hill's
     /// method (docs/model.md §5) evaluates it at σ = s + ikΩ.
     pub fn dynamic_stiffness_at(&self, sigma: Complex64) -> (DynamicStiffness, DynamicStiffness) {
+        let n = self.oscillators.len();
+        let mut d = DynamicStiffness {
+            ll: self.ll_at(sigma).0,
+            lo: Vec::with_capacity(n),
+            ol: Vec::with_capacity(n),
+            oo: Vec::with_capacity(n),
+        };
+        let mut dd = DynamicStiffness {
+            ll: self.ll_at(sigma).1,
+            lo: Vec::with_capacity(n),
+            ol: Vec::with_capacity(n),
+            oo: Vec::with_capacity(n),
+        };
+        for o in &self.oscillators {
+            let (b, db) = self.oscillator_at(o, sigma);
+            d.lo.push(b.lo);
+            d.ol.push(b.ol);
+            d.oo.push(b.oo);
+            dd.lo.push(db.lo);
+            dd.ol.push(db.ol);
+            dd.oo.push(db.oo);
+        }
+        (d, dd)
+    }
+
+    /// The λ–λ block of `Z(σ)`, `σ² + σ·2ξh·mesh_weight`, and its σ-derivative.
+    #[inline]
+    fn ll_at(&self, sigma: Complex64) -> (Complex64, Complex64) {
+        let ch = 2.0 * self.xi_h * self.mesh_weight;
+        (sigma * sigma + sigma * ch, sigma * 2.0 + ch)
+    }
+
+    /// One oscillator's blocks of `Z(σ)` (see [`DynamicStiffness`]) and their σ-derivatives:
+    /// the one place these entries are written, so that [`Structure::condensed_at`] can form
+    /// them without allocating.
+    #[inline]
+    fn oscillator_at(
+        &self,
+        o: &Oscillator,
+        sigma: Complex64,
+    ) -> (OscillatorBlocks, OscillatorBlocks) {
         let ch = 2.0 * self.xi_h;
         let one = Complex64::new(1.0, 0.0);
-        let d = DynamicStiffness {
-            ll: sigma * sigma + sigma * (ch * self.mesh_weight),
-            lo: self
-                .oscillators
-                .iter()
-                .map(|o| (sigma * o.c + o.k) * o.coupling)
-                .collect(),
-            ol: self
-                .oscillators
-                .iter()
-                .map(|o| sigma * (ch * o.weight))
-                .collect(),
-            oo: self
-                .oscillators
-                .iter()
-                .map(|o| sigma * sigma + sigma * o.c + o.k)
-                .collect(),
-        };
-        let dd = DynamicStiffness {
-            ll: sigma * 2.0 + ch * self.mesh_weight,
-            lo: self
-                .oscillators
-                .iter()
-                .map(|o| one * (o.c * o.coupling))
-                .collect(),
-            ol: self
-                .oscillators
-                .iter()
-                .map(|o| one * (ch * o.weight))
-                .collect(),
-            oo: self.oscillators.iter().map(|o| sigma * 2.0 + o.c).collect(),
-        };
-        (d, dd)
+        (
+            OscillatorBlocks {
+                lo: (sigma * o.c + o.k) * o.coupling,
+                ol: sigma * (ch * o.weight),
+                oo: sigma * sigma + sigma * o.c + o.k,
+            },
+            OscillatorBlocks {
+                lo: one * (o.c * o.coupling),
+                ol: one * (ch * o.weight),
+                oo: sigma * 2.0 + o.c,
+            },
+        )
     }
 
     /// The supports condensed onto λ at frequency ω (exact Schur complement, docs/model.md §3.1):
@@ -706,18 +734,19 @@ impl Structure {
     /// The condensation of [`Structure::condensed`] for a complex σ (`Z(σ)` in place of
     /// `D(iω)`), with derivatives with respect to σ: `(a, b, da/dσ, db/dσ)`.
     pub fn condensed_at(&self, sigma: Complex64) -> (Complex64, Complex64, Complex64, Complex64) {
-        let (d, dd) = self.dynamic_stiffness_at(sigma);
-        let mut a = d.ll;
+        // Per oscillator, without the blocks' vectors: this runs for every harmonic of every
+        // residual and characteristic-matrix evaluation.
+        let (mut a, mut da) = self.ll_at(sigma);
         let mut b = Complex64::new(self.mesh_weight, 0.0);
-        let mut da = dd.ll;
         let mut db = Complex64::new(0.0, 0.0);
-        for (n, o) in self.oscillators.iter().enumerate() {
-            let inv = 1.0 / d.oo[n];
-            let dinv = -dd.oo[n] * inv * inv;
-            a -= d.lo[n] * d.ol[n] * inv;
-            da -= (dd.lo[n] * d.ol[n] + d.lo[n] * dd.ol[n]) * inv + d.lo[n] * d.ol[n] * dinv;
-            b -= d.lo[n] * o.weight * inv;
-            db -= dd.lo[n] * o.weight * inv + d.lo[n] * o.weight * dinv;
+        for o in &self.oscillators {
+            let (d, dd) = self.oscillator_at(o, sigma);
+            let inv = 1.0 / d.oo;
+            let dinv = -dd.oo * inv * inv;
+            a -= d.lo * d.ol * inv;
+            da -= (dd.lo * d.ol + d.lo * dd.ol) * inv + d.lo * d.ol * dinv;
+            b -= d.lo * o.weight * inv;
+            db -= dd.lo * o.weight * inv + d.lo * o.weight * dinv;
         }
         (a, b, da, db)
     }

@@ -215,14 +215,27 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// The first non-finite token of a text file (`NaN`, `inf`, `infinity`, any case, as a whole
 /// word), with its line; `None` for binary contents (a PNG) and clean text.
 pub fn non_finite_token(contents: &[u8]) -> Option<(usize, String)> {
-    let text = std::str::from_utf8(contents).ok()?;
-    for (n, line) in text.lines().enumerate() {
-        let words = line.split(|c: char| !(c.is_alphanumeric() || c == '_'));
-        for w in words {
-            let l = w.to_ascii_lowercase();
-            if l == "nan" || l == "inf" || l == "infinity" {
-                return Some((n + 1, w.to_string()));
-            }
+    // One pass over the bytes, no allocation: maps write SVGs of megabytes.
+    let bytes = std::str::from_utf8(contents).ok()?.as_bytes();
+    let is_word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b >= 0x80;
+    let (mut line, mut i) = (1, 0);
+    while i < bytes.len() {
+        let c = bytes[i];
+        if !is_word(c) {
+            line += usize::from(c == b'\n');
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < bytes.len() && is_word(bytes[i]) {
+            i += 1;
+        }
+        let w = &bytes[start..i];
+        if [&b"nan"[..], b"inf", b"infinity"]
+            .iter()
+            .any(|t| w.eq_ignore_ascii_case(t))
+        {
+            return Some((line, String::from_utf8_lossy(w).into_owned()));
         }
     }
     None

@@ -267,13 +267,16 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
     })?;
     let elapsed = t.elapsed().as_secs_f64() * 1e3;
     let mut sys = Hbm::new(&problem.model, &resp.form);
-    let (png, svg) = response::sweep_pictures(&problem, &resp)?;
+    // The pictures and the table are independent and, for a first-order sweep, cost more than
+    // the sweep itself: built in parallel.
+    let units = gearopt::report::units::Units::of(&problem);
+    let (pictures, csv) = rayon::join(
+        || response::sweep_pictures(&problem, &resp),
+        || response::branch_csv(&resp, &mut sys, units),
+    );
+    let (png, svg) = pictures?;
     let files = [
-        (
-            "branch.csv",
-            response::branch_csv(&resp, &mut sys, gearopt::report::units::Units::of(&problem))?
-                .into_bytes(),
-        ),
+        ("branch.csv", csv?.into_bytes()),
         (
             "sweep_summary.json",
             response::sweep_summary_json(&problem, &resp, elapsed)?.into_bytes(),
