@@ -198,6 +198,11 @@ fn every_reproducer_of_the_issue_is_answered_clearly() {
             "core-seconds",
         ),
         (
+            vec!["optimise", &p, "--set", "design.chart_grid=\"4001x4001\""],
+            1,
+            "design.chart_grid",
+        ),
+        (
             vec!["sweep", &p, "--set", "sweep.samples=1073741824"],
             1,
             "--set sweep.samples=",

@@ -343,16 +343,26 @@ impl DesignConfig {
     }
 
     /// The work the counts ask for, bounded before any starts (docs/model.md §13): the search's
-    /// sweeps in the design form and the safe ranges' in the verifying AFT form, each over every
-    /// tolerance scenario.
+    /// sweeps in the design form, the safe ranges' over every tolerance scenario in the deciding
+    /// form, and the report's map (cells) and chart (one deciding sweep per cell).
     fn check_work(&self, model: &Model) -> Result<(), RangeError> {
+        use crate::budget::{check, check_sweeps, point_seconds, POINTS_PER_MAP_CELL};
         let scenarios = crate::design::scenarios::scenarios(&self.tolerances, model).len() as f64;
         let search = (self.particles * self.iterations) as f64;
-        crate::budget::check_sweeps("design.particles × design.iterations", search, &self.form)?;
-        crate::budget::check_sweeps(
+        check_sweeps("design.particles × design.iterations", search, &self.form)?;
+        let deciding = self.deciding_form();
+        check_sweeps(
             "design.safe_grid × tolerance scenarios",
             self.safe_grid as f64 * scenarios,
-            &Form::aft(self.verify_harmonics),
-        )
+            &deciding,
+        )?;
+        let cells = (self.map_grid.0 * self.map_grid.1) as f64;
+        check(
+            "design.map_grid",
+            cells,
+            cells * POINTS_PER_MAP_CELL * point_seconds(&deciding),
+        )?;
+        let chart = (self.chart_grid.0 * self.chart_grid.1) as f64;
+        check_sweeps("design.chart_grid", chart, &deciding)
     }
 }
