@@ -43,6 +43,40 @@ pub fn shown(v: f64) -> String {
     }
 }
 
+/// `text` with every number written out in more than 24 characters (serde prints 1e308 as 309
+/// digits) replaced by its [`shown`] form.
+pub fn compact_numbers(text: &str) -> String {
+    let is_num = |c: char| c.is_ascii_digit() || c == '.';
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(|c: char| c.is_ascii_digit()) {
+        out.push_str(&rest[..i]);
+        let len = rest[i..]
+            .find(|c: char| !is_num(c))
+            .unwrap_or(rest.len() - i);
+        let run = &rest[i..i + len];
+        match run.parse::<f64>() {
+            Ok(v) if len > 24 => out.push_str(&shown(v)),
+            _ => out.push_str(run),
+        }
+        rest = &rest[i + len..];
+    }
+    out.push_str(rest);
+    out
+}
+
+#[cfg(test)]
+#[test]
+fn long_numbers_are_compacted_and_short_ones_kept() {
+    let long = format!("floating point `{}`, expected usize", 1e308);
+    assert_eq!(
+        compact_numbers(&long),
+        "floating point `1e308`, expected usize"
+    );
+    let short = "line 12, column 3: 0.5 < 1e-9 and 18446744073709551615";
+    assert_eq!(compact_numbers(short), short);
+}
+
 /// Check `value` is finite and satisfies `ok`; otherwise a [`RangeError`] naming `key`.
 pub fn check_range(
     key: &str,

@@ -531,18 +531,20 @@ impl Model {
 
     /// Short description of the fixed parameters, for titles and reports.
     pub fn describe(&self) -> String {
+        // Exact values, in exponent form where plain decimals would run to hundreds of digits.
+        let v = crate::check::shown;
         format!(
             "b={} α={} fe={} fpm={} fpv={} ξh={} μ1={} μ2={} φ1={}° ψ1={}°",
-            self.b,
-            self.alpha,
-            self.fe,
-            self.fpm,
-            self.fpv,
-            self.xi_h,
-            self.mu1,
-            self.mu2,
-            self.stiffness_phase_deg,
-            self.error_phase_deg
+            v(self.b),
+            v(self.alpha),
+            v(self.fe),
+            v(self.fpm),
+            v(self.fpv),
+            v(self.xi_h),
+            v(self.mu1),
+            v(self.mu2),
+            v(self.stiffness_phase_deg),
+            v(self.error_phase_deg)
         )
     }
 }

@@ -585,3 +585,40 @@ proptest! {
         let _ = std::fs::remove_dir_all(&out);
     }
 }
+
+/// Keys of a physical pair's `[gear]` section (docs/model.md §11).
+const GEAR_KEYS: &[&str] = &[
+    "gear.z1",
+    "gear.z2",
+    "gear.module_mm",
+    "gear.face_width_mm",
+    "gear.pressure_angle_deg",
+    "gear.shaft_angle_deg",
+    "gear.backlash_um",
+    "gear.length_scale_um",
+    "gear.torque_nm",
+    "gear.load_cases_nm",
+    "gear.transmission_error_um",
+    "gear.mesh_damping_ratio",
+    "gear.support_stiffness_pinion_n_per_m",
+    "gear.quality_class",
+    "gear.mass_pinion_kg",
+    "gear.no_such_key",
+];
+
+proptest! {
+    #![proptest_config(config(24, 15151515))]
+    /// `--set` on the physical differential: errors name the `[gear]` key as typed.
+    #[test]
+    fn gear_values_never_crash_and_errors_name_the_key(
+        k in proptest::sample::select(GEAR_KEYS),
+        v in value(),
+    ) {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+        let a = args(&["sweep", p.to_str().unwrap(), "--set", &format!("{k}={v}")]);
+        let out = scratch("gear");
+        let o = run(&a, &out);
+        assert_named(&o, &[&format!("--set {k}=")], &a.join(" "));
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}

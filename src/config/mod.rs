@@ -234,9 +234,10 @@ pub fn parse_problem(
     name: &str,
     overrides: &[Override],
 ) -> Result<Problem, ProblemError> {
+    // serde writes a float such as 1e308 out in full: messages show it as typed.
     let parse_err = |message: String| ProblemError::Parse {
         file: file.to_string(),
-        message,
+        message: crate::check::compact_numbers(&message),
     };
     let mut doc: toml::Table = src
         .parse()
@@ -255,7 +256,7 @@ pub fn parse_problem(
                     .try_into()
                     .map_err(|e: toml::de::Error| ProblemError::Override {
                         origin: o.origin.clone(),
-                        message: e.message().to_string(),
+                        message: crate::check::compact_numbers(e.message()),
                     })?;
         }
         doc.try_into()
@@ -301,8 +302,12 @@ fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> 
     // A check across keys (omega_hi > omega_lo) that an override broke: name the override
     // first, then where the key it conflicts with is.
     let section = bare.rsplit_once('.').map(|(s, _)| s).unwrap_or("");
+    // The [gear] conversion derives every value from several keys (R_e from the module and
+    // teeth, the model from all of them): any override of [gear] may have caused its error.
+    let from_gear = matches!(&u, Unattributed::Units(_));
     let conflicting = overrides.iter().rev().find(|o| {
         mentions(&message, &o.key)
+            || (from_gear && o.key.starts_with("gear."))
             || o.key
                 .rsplit_once('.')
                 .is_some_and(|(s, k)| s == section && mentions(&message, k))
@@ -310,10 +315,11 @@ fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> 
     if let Some(o) = conflicting {
         return ProblemError::Override {
             origin: o.origin.clone(),
-            message: format!(
-                "{message} — {bare} is set in {file}{}",
-                line.map(|l| format!(", line {l}")).unwrap_or_default()
-            ),
+            message: match line {
+                Some(l) => format!("{message} — {bare} is set in {file}, line {l}"),
+                None if from_gear => format!("{message} — converted from [gear] of {file}"),
+                None => format!("{message} — {bare} is set in {file}"),
+            },
         };
     }
     match u {

@@ -33,6 +33,7 @@ use super::pair::{
 use super::scales::{BacklashAt, BacklashMeasure, Scales};
 use super::stiffness::{self, IsoEstimate, VirtualGears};
 use super::{UnitsError, DEFAULT_MESH_DAMPING, DEFAULT_SUPPORT_DAMPING};
+use crate::check::shown;
 use crate::model::{Harmonic, Model};
 use std::f64::consts::PI;
 
@@ -312,8 +313,9 @@ fn check_face_width(face: f64, re: f64, tr: &mut Trace) -> Result<(), UnitsError
             "face_width_mm",
             face,
             &format!(
-                "0 < face_width_mm < R_e = {re} mm (usually ≤ R_e/3 = {} mm)",
-                re / 3.0
+                "0 < face_width_mm < R_e = {} mm (usually ≤ R_e/3 = {} mm)",
+                shown(re),
+                shown(re / 3.0)
             ),
             "face width not below the outer cone distance",
         ));
@@ -417,9 +419,11 @@ fn masses_and_inertias(
                 return Err(conflict(
                     ["density_kg_m3", k],
                     format!(
-                        "gear.density_kg_m3 = {rho} and gear.{k} = {v} given (allowed: \
+                        "gear.density_kg_m3 = {} and gear.{k} = {} given (allowed: \
                          either the density, masses and inertias then estimated from solid \
-                         blanks, or all four masses and inertias)"
+                         blanks, or all four masses and inertias)",
+                        shown(rho),
+                        shown(v)
                     ),
                 ));
             }
@@ -430,9 +434,10 @@ fn masses_and_inertias(
                 return Err(conflict(
                     [k, "density_kg_m3"],
                     format!(
-                        "gear.{k} = {v} given without gear.density_kg_m3 (allowed: the \
+                        "gear.{k} = {} given without gear.density_kg_m3 (allowed: the \
                          added_* keys only add to the solid-blank estimate; with given \
-                         masses and inertias include them there)"
+                         masses and inertias include them there)",
+                        shown(v)
                     ),
                 ));
             }
@@ -613,8 +618,9 @@ fn mesh_stiffness(
             return Err(conflict(
                 [k, "mesh_stiffness"],
                 format!(
-                    "gear.{k} = {v} given without gear.mesh_stiffness (allowed: only with \
-                     the estimate mesh_stiffness = \"iso\", which uses it)"
+                    "gear.{k} = {} given without gear.mesh_stiffness (allowed: only with \
+                     the estimate mesh_stiffness = \"iso\", which uses it)",
+                    shown(v)
                 ),
             ));
         }
@@ -656,11 +662,11 @@ fn one_mesh_stiffness_key(g: &GearPair) -> Result<(), UnitsError> {
     let given: Vec<(String, String)> = [
         (
             "mesh_stiffness_n_per_m",
-            g.mesh_stiffness_n_per_m.map(|v| v.to_string()),
+            g.mesh_stiffness_n_per_m.map(shown),
         ),
         (
             "mesh_stiffness_n_per_mm_um",
-            g.mesh_stiffness_n_per_mm_um.map(|v| v.to_string()),
+            g.mesh_stiffness_n_per_mm_um.map(shown),
         ),
         (
             "mesh_stiffness",
@@ -1068,8 +1074,9 @@ fn backlash(g: &GearPair, p: &Inputs, cone: &Cone, tr: &mut Trace) -> Result<Bac
     let j = required_in(
         "backlash_um",
         g.backlash_um,
-        "nominal backlash in µm (> 0), measured as backlash_measure/backlash_at say",
-        Range::Positive,
+        "nominal backlash in µm (0 < backlash_um <= 100000, i.e. up to 100 mm), measured as \
+         backlash_measure/backlash_at say",
+        Range::OpenClosed(0.0, 1e5),
     )?;
     if let Some(jmin) = g.backlash_min_um {
         let jmin = in_range("backlash_min_um", jmin, Range::NonNegative)?;
@@ -1132,7 +1139,7 @@ fn backlash(g: &GearPair, p: &Inputs, cone: &Cone, tr: &mut Trace) -> Result<Bac
 fn length_scale(g: &GearPair, bh: f64, tr: &mut Trace) -> Result<f64, UnitsError> {
     Ok(match g.length_scale_um {
         Some(v) => {
-            let v = in_range("length_scale_um", v, Range::Positive)?;
+            let v = in_range("length_scale_um", v, Range::OpenClosed(0.0, 1e5))?;
             tr.push(
                 "b_c",
                 "length scale",

@@ -192,7 +192,14 @@ impl GearPair {
                 let msg = e.to_string();
                 return Err(UnitsError::Parse {
                     key: key(k),
-                    message: format!("{v}: {}", msg.lines().next().unwrap_or("").trim()),
+                    message: format!(
+                        "{}: {}",
+                        match v {
+                            toml::Value::Float(f) => crate::check::shown(*f),
+                            other => other.to_string(),
+                        },
+                        crate::check::compact_numbers(msg.lines().next().unwrap_or("").trim())
+                    ),
                 });
             }
         }
@@ -219,9 +226,15 @@ pub(super) fn value_err(
     allowed: &str,
     reason: &str,
 ) -> UnitsError {
+    // A number is shown as the user would type it (1e308, not 309 digits).
+    let value = value.to_string();
+    let value = value
+        .parse::<f64>()
+        .map(crate::check::shown)
+        .unwrap_or(value);
     UnitsError::Value {
         key: key(k),
-        value: value.to_string(),
+        value,
         allowed: allowed.into(),
         reason: reason.into(),
     }
