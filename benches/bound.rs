@@ -3,12 +3,13 @@
 //! dense Hill stability computation, first-order and AFT (H = 5, 9), at a contact solution of
 //! the paper's sweep.
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
 use gearopt::hbm::{Form, Hbm};
 use gearopt::response::sweep;
 use gearopt::stability::{hill, StabilitySettings};
 use nalgebra::DMatrix;
+use std::hint::black_box;
 use std::path::Path;
 
 fn bench(c: &mut Criterion) {
