@@ -483,11 +483,16 @@ proptest! {
     ) {
         let d = scratch("file");
         let mut text = String::new();
-        let mut names = vec!["p.toml".to_string()];
+        // The file is named by every error (checked below); besides, the error names a key
+        // or section written, or is a TOML error with its line.
+        let mut names = vec!["TOML parse error".to_string()];
         for (k, v) in &lines {
             let (section, key) = k.rsplit_once('.').unwrap();
             text.push_str(&format!("[{section}]\n{key} = {v}\n"));
-            names.push(key.to_string());
+            // The dotted key as the messages write it, or an unknown field as serde quotes it.
+            names.push(k.to_string());
+            names.push(format!("`{key}`"));
+            names.extend(section.split('.').map(|s| format!("[{s}]")));
         }
         let f = d.join("p.toml");
         std::fs::write(&f, &text).unwrap();

@@ -82,7 +82,7 @@ fn harmonics(
     phase_key: &str,
     phases: Option<&Vec<f64>>,
 ) -> Result<Vec<Harmonic>, RangeError> {
-    crate::check::check_count(amp_key, amps.len(), 0, 64)?;
+    // Their number is checked once, by Model::validate (MAX_EXTRA_HARMONICS).
     let zeros = vec![0.0; amps.len()];
     let phases = phases.unwrap_or(&zeros);
     if phases.len() != amps.len() {
@@ -358,6 +358,12 @@ fn operating(o: &OperatingSection, physical: Option<&Physical>) -> Result<Band, 
             })
         }
         (lo, hi, None, None, _) => {
+            // A value given beside the missing one is checked first: it may be the mistake.
+            for (k, v) in [("operating.omega_lo", lo), ("operating.omega_hi", hi)] {
+                if let Some(v) = v {
+                    check_range(k, v, |v| v > 0.0, "0 < omega_lo < omega_hi")?;
+                }
+            }
             let allowed = "0 < omega_lo < omega_hi (or rpm_lo, rpm_hi with [gear])";
             return Err(match lo {
                 None => missing("omega_lo", allowed),

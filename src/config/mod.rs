@@ -323,6 +323,23 @@ fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> 
         };
     }
     match u {
+        // A check across keys failed on a default the file does not write: the file's line is
+        // that of the key it conflicts with (ds_max's default against a written ds_min).
+        Unattributed::Range(mut source) if line.is_none() => {
+            let written = message
+                .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .filter(|w| !w.is_empty() && !bare.ends_with(&format!(".{w}")))
+                .map(|w| format!("{section}.{w}"))
+                .find_map(|k| key_line(src, &k).map(|l| (k, l)));
+            if let Some((k, _)) = &written {
+                source.reason = format!("{} (the default, against {k} of the file)", source.reason);
+            }
+            ProblemError::Range {
+                file: file.to_string(),
+                line: written.map(|(_, l)| l),
+                source,
+            }
+        }
         Unattributed::Range(source) => ProblemError::Range {
             file: file.to_string(),
             line,
