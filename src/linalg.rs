@@ -30,65 +30,23 @@ pub fn eigenvalues(a: &mut [f64], n: usize) -> Result<Vec<Complex64>, EigenError
 }
 
 /// Solves `a·x = b` for the `n × n` complex row-major matrix `a` by Gaussian elimination with
-/// partial pivoting (`b` is overwritten by `x`): the inner solve of the continued Hill
-/// exponents. `false` when a pivot is zero or not finite (singular to working precision).
-pub fn solve_complex(a: &[Complex64], n: usize, b: &mut [Complex64]) -> bool {
+/// partial pivoting, in place (`a` is overwritten by its factors, `b` by `x`): the inner solve
+/// of the continued Hill exponents. `false` when a pivot is zero or not finite (singular to
+/// working precision).
+pub fn solve_complex(a: &mut [Complex64], n: usize, b: &mut [Complex64]) -> bool {
     solve_complex_many(a, n, b, 1)
 }
 
-/// [`solve_complex`] for `m` right-hand sides at once: `b` is `n × m`, row-major.
-///
-/// The elimination runs on split real and imaginary parts: the complex products become plain
-/// multiply-adds along contiguous rows, which the compiler vectorises.
-pub fn solve_complex_many(a: &[Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
+/// [`solve_complex`] for `m` right-hand sides at once: `b` is `n × m`, row-major. It runs a few
+/// million times per map (orders 2H+2), so it neither allocates nor takes square roots
+/// (pivots by `|re|² + |im|²`).
+pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
     assert_eq!(a.len(), n * n);
     assert_eq!(b.len(), n * m);
-    // The split rows live in a per-thread workspace: this solve runs at every characteristic-
-    // matrix evaluation of the stability continuation, and must not allocate there.
-    thread_local! {
-        static WORK: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
-            const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
-    }
-    WORK.with(|w| match w.try_borrow_mut() {
-        Ok(mut w) => {
-            let (re, im) = &mut *w;
-            solve_split(a, n, b, m, re, im)
-        }
-        // Re-entered (never in this crate): a fresh workspace.
-        Err(_) => solve_split(a, n, b, m, &mut Vec::new(), &mut Vec::new()),
-    })
-}
-
-/// [`solve_complex_many`] on the workspaces `re`, `im` (resized as needed).
-fn solve_split(
-    a: &[Complex64],
-    n: usize,
-    b: &mut [Complex64],
-    m: usize,
-    re: &mut Vec<f64>,
-    im: &mut Vec<f64>,
-) -> bool {
-    // Rows of the augmented matrix [A | B], split: width n + m.
-    let w = n + m;
-    re.clear();
-    re.resize(n * w, 0.0);
-    im.clear();
-    im.resize(n * w, 0.0);
-    for r in 0..n {
-        for c in 0..n {
-            re[r * w + c] = a[r * n + c].re;
-            im[r * w + c] = a[r * n + c].im;
-        }
-        for c in 0..m {
-            re[r * w + n + c] = b[r * m + c].re;
-            im[r * w + n + c] = b[r * m + c].im;
-        }
-    }
     for k in 0..n {
-        let norm = |r: usize| re[r * w + k] * re[r * w + k] + im[r * w + k] * im[r * w + k];
-        let (mut p, mut best) = (k, norm(k));
+        let (mut p, mut best) = (k, a[k * n + k].norm_sqr());
         for r in k + 1..n {
-            let v = norm(r);
+            let v = a[r * n + k].norm_sqr();
             if v > best {
                 (p, best) = (r, v);
             }
@@ -97,39 +55,40 @@ fn solve_split(
             return false;
         }
         if p != k {
-            for c in k..w {
-                re.swap(k * w + c, p * w + c);
-                im.swap(k * w + c, p * w + c);
+            for c in k..n {
+                a.swap(k * n + c, p * n + c);
+            }
+            for c in 0..m {
+                b.swap(k * m + c, p * m + c);
             }
         }
-        let inv = 1.0 / Complex64::new(re[k * w + k], im[k * w + k]);
-        let (re_top, re_rest) = re.split_at_mut((k + 1) * w);
-        let (im_top, im_rest) = im.split_at_mut((k + 1) * w);
-        let (pr, pi) = (&re_top[k * w + k + 1..], &im_top[k * w + k + 1..]);
+        let inv = a[k * n + k].conj() / best;
+        let (a_top, a_rest) = a.split_at_mut((k + 1) * n);
+        let (b_top, b_rest) = b.split_at_mut((k + 1) * m);
+        let (a_pivot, b_pivot) = (&a_top[k * n + k + 1..k * n + n], &b_top[k * m..]);
         for r in 0..n - k - 1 {
-            let (rr, ri) = (
-                &mut re_rest[r * w + k..(r + 1) * w],
-                &mut im_rest[r * w + k..(r + 1) * w],
-            );
-            let f = Complex64::new(rr[0], ri[0]) * inv;
+            let row = &mut a_rest[r * n + k..r * n + n];
+            let f = row[0] * inv;
             if f.re == 0.0 && f.im == 0.0 {
                 continue;
             }
-            for (((xr, xi), &yr), &yi) in rr[1..].iter_mut().zip(ri[1..].iter_mut()).zip(pr).zip(pi)
-            {
-                *xr -= f.re * yr - f.im * yi;
-                *xi -= f.re * yi + f.im * yr;
+            for (x, &y) in row[1..].iter_mut().zip(a_pivot) {
+                *x -= f * y;
+            }
+            for (x, &y) in b_rest[r * m..r * m + m].iter_mut().zip(b_pivot) {
+                *x -= f * y;
             }
         }
     }
     for k in (0..n).rev() {
-        let d = Complex64::new(re[k * w + k], im[k * w + k]);
+        let d = a[k * n + k];
+        let inv = d.conj() / d.norm_sqr();
         for j in 0..m {
-            let mut s = Complex64::new(re[k * w + n + j], im[k * w + n + j]);
+            let mut s = b[k * m + j];
             for c in k + 1..n {
-                s -= Complex64::new(re[k * w + c], im[k * w + c]) * b[c * m + j];
+                s -= a[k * n + c] * b[c * m + j];
             }
-            b[k * m + j] = s / d;
+            b[k * m + j] = s * inv;
         }
     }
     b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
@@ -495,14 +454,25 @@ mod tests {
             .collect();
         let b0: Vec<Complex64> = (0..n).map(|_| Complex64::new(rnd(), rnd())).collect();
         let mut x = b0.clone();
-        assert!(solve_complex(&a0, n, &mut x));
+        assert!(solve_complex(&mut a0.clone(), n, &mut x));
         for r in 0..n {
             let ax: Complex64 = (0..n).map(|c| a0[r * n + c] * x[c]).sum();
             assert!((ax - b0[r]).norm() < 1e-12, "row {r}: {ax} vs {}", b0[r]);
         }
+        // Three right-hand sides at once, each against its own residual.
+        let m = 3;
+        let b3: Vec<Complex64> = (0..n * m).map(|_| Complex64::new(rnd(), rnd())).collect();
+        let mut x3 = b3.clone();
+        assert!(solve_complex_many(&mut a0.clone(), n, &mut x3, m));
+        for r in 0..n {
+            for j in 0..m {
+                let ax: Complex64 = (0..n).map(|c| a0[r * n + c] * x3[c * m + j]).sum();
+                assert!((ax - b3[r * m + j]).norm() < 1e-12, "row {r}, rhs {j}");
+            }
+        }
         // A singular matrix is reported, not solved.
-        let s = vec![Complex64::new(1.0, 1.0); 4];
+        let mut s = vec![Complex64::new(1.0, 1.0); 4];
         let mut y = vec![Complex64::new(1.0, 0.0); 2];
-        assert!(!solve_complex(&s, 2, &mut y));
+        assert!(!solve_complex(&mut s, 2, &mut y));
     }
 }

@@ -226,3 +226,31 @@ fn bad_parameter_ranges_are_rejected() {
     cfg.y_range = (0.5, 0.1);
     assert!(domain_map(&p.model, &cfg, &|| {}).is_err());
 }
+
+/// The map with continued exponents (the fast path) against the map with the dense Hill
+/// computation at every point: every label and every state boundary the same (issue 16), on
+/// the b plane, which crosses the folds, impacts and period doublings of the paper's problem.
+#[test]
+fn continued_and_dense_exponents_give_the_same_map() {
+    let p = common::paper();
+    let mut cfg = config(Param::B, (0.1, 2.0), 401, 120);
+    cfg.sweep.stability.track = true;
+    let fast = compute(&p.model, &cfg);
+    cfg.sweep.stability.track = false;
+    let dense = compute(&p.model, &cfg);
+    let mut kinds = std::collections::BTreeSet::new();
+    for (a, b) in fast.rows.iter().zip(&dense.rows) {
+        assert_eq!(a.states, b.states, "labels of the row {}", a.y);
+        assert_eq!(a.boundaries.len(), b.boundaries.len(), "row {}", a.y);
+        for (x, y) in a.boundaries.iter().zip(&b.boundaries) {
+            assert_eq!((x.kind, &x.below, &x.above), (y.kind, &y.below, &y.above));
+            assert!((x.omega - y.omega).abs() <= 1e-9, "{x:?} vs {y:?}");
+            kinds.insert(x.kind);
+        }
+    }
+    // The comparison covers stability changes, not only impact boundaries.
+    assert!(
+        kinds.contains("fold") && kinds.contains("period_doubling"),
+        "{kinds:?}"
+    );
+}

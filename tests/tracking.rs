@@ -211,5 +211,10 @@ fn continued_exponents_equal_the_dense_ones_with_a_truncated_hill_matrix() {
 #[test]
 fn continued_exponents_equal_the_dense_ones_aft5_and_df() {
     compare_with_dense(aft(5));
-    compare_with_dense(Form::Df);
+    // The first-order form's 12 Hill eigenvalues are continued whole, also at low Ω where the
+    // selection reaches far outside the strip: most points are continued (issue 16).
+    let p = common::paper();
+    let n = sweep(&p.model, &p.sweep).unwrap().points.len();
+    let continued = compare_with_dense(Form::Df);
+    assert!(continued * 10 >= n * 7, "{continued} of {n}");
 }

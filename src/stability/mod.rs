@@ -194,7 +194,7 @@ fn same_multiplier(a: Complex64, b: Complex64, omega: f64, tol: f64) -> bool {
     }
     let re = d.re * t;
     let im = d.im * t - 2.0 * PI * m;
-    re.hypot(im) <= tol
+    re * re + im * im <= tol * tol
 }
 
 /// Tolerance for recognising exact conjugates (the QR returns them to rounding).

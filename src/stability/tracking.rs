@@ -33,8 +33,12 @@
 //!   Newton's method for one root cannot; a root that Newton's method does not find alone is
 //!   retried in a cluster with its nearest neighbour;
 //! - the result: all eigenvalues distinct, the selection consistent, and complete before it
-//!   reaches beyond the extended strip (at low Ω, where the selection needs copies far outside
-//!   the strip, every point is dense).
+//!   reaches beyond the extended strip.
+//!
+//! Small Hill problems (at most [`WHOLE_MAX`] eigenvalues: the first-order form) are continued
+//! whole instead ([`Coverage::All`], docs/model.md §5.3): no strip and no mirrors, completeness
+//! by the count 2·n·(2H+1). With H = 1 the selection at low Ω reaches eigenvalues far outside
+//! the strip, which the strip could not continue.
 //!
 //! Otherwise the caller falls back to the dense computation, which also starts every run of
 //! points and is compared with the continued set at the end of each run ([`same_exponents`]).
@@ -67,13 +71,31 @@ const MAX_ABERTH: usize = 12;
 /// Newton iterations allowed for one root.
 const MAX_NEWTON: usize = 8;
 
+/// Hill problems with at most this many eigenvalues are continued whole where the selection
+/// reaches beyond the extended strip (see [`Coverage::All`]): with few copies of each exponent
+/// (H = 1), the selection at low Ω needs eigenvalues far outside the strip, and continuing all
+/// of them costs a few small solves per root against one dense eigenproblem.
+const WHOLE_MAX: usize = 24;
+
 /// How [`Characteristic::eval_into`] returns `dT/ds`.
 enum Derivative<'a> {
     Matrix(&'a mut DMatrix<Complex64>),
-    /// `dT/ds·v` only (the vector, the output).
-    Applied(&'a DVector<Complex64>, &'a mut [Complex64]),
+    /// `dT/ds·v` only: the vector v, `∂P/∂λ·v`, the output.
+    Applied(&'a [Complex64], &'a [Complex64], &'a mut [Complex64]),
     /// Not wanted.
     Skip,
+}
+
+/// The buffers of [`Characteristic::refine`], reused by every root of a step (it runs a few
+/// million times per map and must not allocate per iteration).
+struct NewtonWork {
+    t: DMatrix<Complex64>,
+    u: Vec<Complex64>,
+    pv: Vec<Complex64>,
+    dtv: Vec<Complex64>,
+    /// The bordered matrix, row-major, and the right-hand side (overwritten by the step).
+    m: Vec<Complex64>,
+    step: Vec<Complex64>,
 }
 
 /// The characteristic matrix `T(s) = A(s) + B(s)·∂P/∂λ` of one periodic solution.
@@ -81,16 +103,28 @@ pub struct Characteristic<'a> {
     structure: &'a Structure,
     omega: f64,
     dp: &'a DMatrix<f64>,
+    work: std::cell::RefCell<NewtonWork>,
 }
 
 impl<'a> Characteristic<'a> {
     /// For the structure, Ω and the mesh-force Jacobian `∂P/∂λ` (real Fourier basis) of the
     /// solution; the same inputs as [`hill`](super::hill).
     pub fn new(structure: &'a Structure, omega: f64, dp: &'a DMatrix<f64>) -> Self {
+        let n = dp.nrows();
+        let zero = Complex64::new(0.0, 0.0);
+        let work = NewtonWork {
+            t: DMatrix::zeros(n, n),
+            u: vec![zero; n],
+            pv: vec![zero; n],
+            dtv: vec![zero; n],
+            m: vec![zero; (n + 1) * (n + 1)],
+            step: vec![zero; n + 1],
+        };
         Characteristic {
             structure,
             omega,
             dp,
+            work: std::cell::RefCell::new(work),
         }
     }
 
@@ -119,13 +153,6 @@ impl<'a> Characteristic<'a> {
             let (sum, dif) = ((p + m) * 0.5, (p - m) * 0.5);
             [[sum, -i * dif], [i * dif, sum]]
         };
-        // ∂P/∂λ·v, for the derivative applied to v.
-        let pv: Vec<Complex64> = match &d {
-            Derivative::Applied(v, _) => (0..n)
-                .map(|r| (0..n).map(|c| v[c] * self.dp[(r, c)]).sum())
-                .collect(),
-            _ => Vec::new(),
-        };
         for k in 0..=h {
             if k == 0 {
                 let (a, b, da, db) = self.structure.condensed_at(s);
@@ -140,7 +167,7 @@ impl<'a> Characteristic<'a> {
                         }
                         dt[(0, 0)] += da;
                     }
-                    Derivative::Applied(v, out) => out[0] = da * v[0] + db * pv[0],
+                    Derivative::Applied(v, pv, out) => out[0] = da * v[0] + db * pv[0],
                     Derivative::Skip => {}
                 }
                 continue;
@@ -173,7 +200,7 @@ impl<'a> Characteristic<'a> {
             rows(t, &ba, &bb);
             match &mut d {
                 Derivative::Matrix(dt) => rows(dt, &bda, &bdb),
-                Derivative::Applied(v, out) => {
+                Derivative::Applied(v, pv, out) => {
                     for x in 0..2 {
                         let mut acc = zero;
                         for y in 0..2 {
@@ -200,19 +227,31 @@ impl<'a> Characteristic<'a> {
         if !(norm > 0.0 && norm.is_finite()) {
             return None;
         }
-        let u = v0 / Complex64::new(norm, 0.0);
-        let mut v = u.clone();
+        let mut guard = self.work.borrow_mut();
+        let NewtonWork {
+            t,
+            u,
+            pv,
+            dtv,
+            m,
+            step,
+        } = &mut *guard;
+        let inv = 1.0 / norm;
+        for (ur, &x) in u.iter_mut().zip(v0.iter()) {
+            *ur = x * inv;
+        }
+        let mut v = DVector::from_column_slice(u);
         let mut s = s0;
-        let mut t = DMatrix::zeros(n, n);
         let zero = Complex64::new(0.0, 0.0);
-        let mut dtv = vec![zero; n];
-        // The bordered matrix, row-major, and the right-hand side (overwritten by the step).
         let w = n + 1;
-        let mut m = vec![zero; w * w];
-        let mut step = vec![zero; w];
         let mut last = 0.0;
         for _ in 0..MAX_NEWTON {
-            self.eval_into(s, &mut t, Derivative::Applied(&v, &mut dtv));
+            // ∂P/∂λ·v, for the derivative applied to v.
+            for (r, p) in pv.iter_mut().enumerate() {
+                *p = (0..n).map(|c| v[c] * self.dp[(r, c)]).sum();
+            }
+            self.eval_into(s, t, Derivative::Applied(v.as_slice(), pv, dtv));
+            let mut uv = zero;
             for r in 0..n {
                 let mut tv = zero;
                 for c in 0..n {
@@ -223,10 +262,11 @@ impl<'a> Characteristic<'a> {
                 m[r * w + n] = dtv[r];
                 m[n * w + r] = u[r].conj();
                 step[r] = -tv;
+                uv += u[r].conj() * v[r];
             }
             m[n * w + n] = zero;
-            step[n] = Complex64::new(1.0, 0.0) - u.dotc(&v);
-            if !solve_complex(&m, w, &mut step) {
+            step[n] = Complex64::new(1.0, 0.0) - uv;
+            if !solve_complex(m, w, step) {
                 return None;
             }
             for r in 0..n {
@@ -278,9 +318,9 @@ impl<'a> Characteristic<'a> {
         let mut t = DMatrix::zeros(n, n);
         let mut dt = DMatrix::zeros(n, n);
         self.eval(s, &mut t, &mut dt);
-        let a: Vec<Complex64> = (0..n * n).map(|k| t[(k / n, k % n)]).collect();
+        let mut a: Vec<Complex64> = (0..n * n).map(|k| t[(k / n, k % n)]).collect();
         let mut x: Vec<Complex64> = (0..n * n).map(|k| dt[(k / n, k % n)]).collect();
-        solve_complex_many(&a, n, &mut x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
+        solve_complex_many(&mut a, n, &mut x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
     }
 }
 
@@ -325,14 +365,25 @@ fn own_mirrors(roots: &[Complex64], omega: f64) -> Vec<bool> {
         .collect()
 }
 
+/// Which Hill eigenvalues a [`Track`] continues.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Coverage {
+    /// Those of the extended strip, kept complete by their mirrors (module documentation).
+    Strip,
+    /// All 2·n·(2H+1) of them: complete by their count, wherever the selection reaches.
+    All,
+}
+
 /// The exponents of one point together with what is needed to continue them.
 #[derive(Clone, Debug)]
 pub struct Track {
     pub stability: Stability,
-    /// Every Hill eigenvalue with `0 ≤ Im s ≤ (½ + 3/2·edge_tol)·Ω` (the upper half of the
-    /// extended strip, with a margin), continued; empty when the exponents cannot be continued
-    /// from this point (the next point is then computed densely).
+    /// The continued Hill eigenvalues with `Im s ≥ 0` (see `coverage`): for
+    /// [`Coverage::Strip`] every one with `0 ≤ Im s ≤ (½ + 3/2·edge_tol)·Ω` (the upper half of
+    /// the extended strip, with a margin). Empty when the exponents cannot be continued from
+    /// this point (the next point is then computed densely).
     roots: Vec<Root>,
+    coverage: Coverage,
     /// Position on the branch (arc length) and of the previous point of the continuation.
     at: f64,
     before: Option<f64>,
@@ -345,6 +396,7 @@ impl Track {
         Track {
             stability,
             roots: Vec::new(),
+            coverage: Coverage::Strip,
             at,
             before: None,
         }
@@ -400,26 +452,44 @@ fn eigenvalues_of(roots: &[Root]) -> Vec<Complex64> {
 /// eigenvalue (or onto a double root, where neither method resolves them) are not two.
 fn distinct(eig: &[Complex64], omega: f64) -> bool {
     let t = 2.0 * PI / omega;
-    eig.iter()
-        .enumerate()
-        .all(|(k, &a)| eig[k + 1..].iter().all(|&b| (a - b).norm() * t >= DISTINCT))
+    eig.iter().enumerate().all(|(k, &a)| {
+        eig[k + 1..]
+            .iter()
+            .all(|&b| (a - b).norm_sqr() * t * t >= DISTINCT * DISTINCT)
+    })
+}
+
+/// The number of Hill eigenvalues, 2·n·(2H+1) (docs/model.md §5).
+fn hill_count(s: &Structure, order: usize) -> usize {
+    2 * s.dofs() * order
 }
 
 /// The selection rule of [`hill`](super::hill) on the continued eigenvalues, if its result
-/// cannot depend on an eigenvalue outside the set: distinct, consistent, and complete inside
-/// the extended strip.
+/// cannot depend on an eigenvalue outside the set: distinct, consistent, and complete where
+/// the selection reaches (inside the extended strip, or everywhere for [`Coverage::All`]:
+/// then all 2·n·(2H+1) eigenvalues are there, distinct, so they are the dense set).
 fn selection_of(
     s: &Structure,
     roots: &[Root],
+    coverage: Coverage,
     omega: f64,
+    order: usize,
     st: &StabilitySettings,
 ) -> Option<Stability> {
     let mut eig = eigenvalues_of(roots);
     if !distinct(&eig, omega) {
         return None;
     }
+    let complete = match coverage {
+        Coverage::Strip => true,
+        Coverage::All => eig.len() == hill_count(s, order),
+    };
     let sel = select(&mut eig, omega, 2 * s.dofs(), st);
-    (sel.consistent && sel.reach <= strip_limit(omega, st))
+    let reach = match coverage {
+        Coverage::Strip => strip_limit(omega, st),
+        Coverage::All => f64::INFINITY,
+    };
+    (complete && sel.consistent && sel.reach <= reach)
         .then(|| Stability::new(s, sel.exponents, true, None))
 }
 
@@ -448,11 +518,18 @@ pub fn start(
     let mut eig = hill_eigenvalues(s, omega, dp)?;
     let sel = select(&mut eig, omega, 2 * s.dofs(), st);
     let stability = Stability::new(s, sel.exponents, sel.consistent, Some(sel.skipped));
-    // Nothing to prepare when the exponents are not continued (`stability.track = false`).
-    let mut roots = if st.track && sel.consistent && sel.reach <= strip_limit(omega, st) {
-        roots_of(&eig, &stability, s, omega, dp, st).unwrap_or_default()
+    // The strip where the selection stays inside it, else the whole set if it is small;
+    // nothing to prepare when the exponents are not continued (`stability.track = false`).
+    let coverage = if eig.len() <= WHOLE_MAX {
+        Some(Coverage::All)
     } else {
-        Vec::new()
+        (sel.reach <= strip_limit(omega, st)).then_some(Coverage::Strip)
+    };
+    let mut roots = match coverage {
+        Some(c) if st.track && sel.consistent => {
+            roots_of(&eig, &stability, c, s, omega, dp, st).unwrap_or_default()
+        }
+        _ => Vec::new(),
     };
     if let Some(p) = previous {
         // The previous root of each root: the nearest previous eigenvalue, if it is close. Only
@@ -471,17 +548,19 @@ pub fn start(
     Ok(Track {
         stability,
         roots,
+        coverage: coverage.unwrap_or(Coverage::Strip),
         at,
         before: previous.map(|p| p.at),
     })
 }
 
-/// The dense eigenvalues of the upper half of the extended strip (with its margin), each
-/// confirmed as a root of `T(s)`; `None` unless the selection rule on them reproduces the
-/// dense selection.
+/// The dense eigenvalues with `Im s ≥ 0` that `coverage` continues (for the strip, those of
+/// its upper half with the margin), each confirmed as a root of `T(s)`; `None` unless the
+/// selection rule on them reproduces the dense selection.
 fn roots_of(
     eig: &[Complex64],
     dense: &Stability,
+    coverage: Coverage,
     s: &Structure,
     omega: f64,
     dp: &DMatrix<f64>,
@@ -492,7 +571,8 @@ fn roots_of(
         .iter()
         .filter_map(|&z| {
             let real = z.im.abs() <= conj_tol(z);
-            let keep = (z.im >= 0.0 || real) && z.im <= drop_above(omega, st);
+            let keep = (z.im >= 0.0 || real)
+                && (coverage == Coverage::All || z.im <= drop_above(omega, st));
             keep.then(|| if real { Complex64::new(z.re, 0.0) } else { z })
         })
         .collect();
@@ -517,7 +597,7 @@ fn roots_of(
         eig.iter()
             .any(|&z| (z - r.s).norm() <= 1e-7 * (1.0 + z.norm()))
     });
-    let again = selection_of(s, &roots, omega, st)?;
+    let again = selection_of(s, &roots, coverage, omega, ch.order(), st)?;
     (found
         && again.stable == dense.stable
         && same_exponents(&again.exponents, &dense.exponents, 1e-7))
@@ -526,11 +606,11 @@ fn roots_of(
 
 /// A starting point for one root: the predicted position, the previous root (tried if Newton
 /// fails from the prediction) and its null vector if known.
-struct Guess {
+struct Guess<'a> {
     s: Complex64,
     back: Complex64,
     edge: bool,
-    v: Option<DVector<Complex64>>,
+    v: Option<&'a DVector<Complex64>>,
 }
 
 /// The roots of `T` near the guesses (upper half plane; the conjugates are implied). Guesses
@@ -558,7 +638,8 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
     // Single linkage (a handful of points).
     for a in 0..pts.len() {
         for b in a + 1..pts.len() {
-            if (pts[a].2 - pts[b].2).norm() * t < CLUSTER {
+            // Squared distances: this runs over all pairs at every step.
+            if (pts[a].2 - pts[b].2).norm_sqr() * t * t < CLUSTER * CLUSTER {
                 merge(&mut label, a, b);
             }
         }
@@ -751,13 +832,17 @@ fn aberth(ch: &Characteristic, z: &mut [Complex64], mode: Mode) -> bool {
 /// fails; a complex root must stay off the real axis and a real one on it.
 fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
     let real = g.s.im == 0.0;
-    let v0 = match &g.v {
-        Some(v) => v.clone(),
-        None => ch.start_vector(g.s)?,
+    let fresh;
+    let v0 = match g.v {
+        Some(v) => v,
+        None => {
+            fresh = ch.start_vector(g.s)?;
+            &fresh
+        }
     };
     let (root, v) = ch
-        .refine(g.s, &v0)
-        .or_else(|| (g.back != g.s).then(|| ch.refine(g.back, &v0)).flatten())?;
+        .refine(g.s, v0)
+        .or_else(|| (g.back != g.s).then(|| ch.refine(g.back, v0)).flatten())?;
     // A jump to a copy shifted by iΩ (half the spacing of the copies) is not a continuation.
     // A landing on another eigenvalue of the strip duplicates it (`distinct`), and one on an
     // eigenvalue beyond the strip, whose mirror is in the set already, leaves a multiplier
@@ -823,16 +908,17 @@ pub fn step(
             Guess {
                 s: g,
                 back: r.s,
-                v: r.v.clone(),
+                v: r.v.as_ref(),
                 edge: r.edge,
             }
         })
         .collect();
     let mut roots = solve_roots(&ch, &guesses, omega)?;
     // Roots near the band edge bring their mirrors conj(s) + iΩ, the eigenvalues entering the
-    // extended strip from above.
+    // extended strip from above (a whole set has them already).
     let w = Complex64::new(0.0, omega);
-    for k in 0..roots.len() {
+    let strip = prev.coverage == Coverage::Strip;
+    for k in (0..roots.len()).filter(|_| strip) {
         let z = roots[k].s;
         if z.im < mirror_from(omega, st) {
             continue;
@@ -867,12 +953,15 @@ pub fn step(
             edge: false,
         });
     }
-    let limit = drop_above(omega, st);
-    roots.retain(|r| r.s.im <= limit);
-    let stability = selection_of(s, &roots, omega, st)?;
+    if strip {
+        let limit = drop_above(omega, st);
+        roots.retain(|r| r.s.im <= limit);
+    }
+    let stability = selection_of(s, &roots, prev.coverage, omega, ch.order(), st)?;
     Some(Track {
         stability,
         roots,
+        coverage: prev.coverage,
         at,
         before: Some(prev.at),
     })
