@@ -1,13 +1,13 @@
 //! Issue 16: the cost of one unit of work, so that each sweep and map figure can stand beside its
-//! lower bound (evaluations × cost of one evaluation): one residual with its Jacobian and one
-//! dense Hill stability computation, first-order and AFT (H = 5, 9), at a contact solution of
-//! the paper's sweep.
+//! lower bound (evaluations × cost of one evaluation): one residual with its Jacobian, one
+//! dense Hill stability computation and one step of the continued exponents from the previous
+//! branch point, first-order and AFT (H = 5, 9), at a contact solution of the paper's sweep.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
 use gearopt::hbm::{Form, Hbm};
 use gearopt::response::sweep;
-use gearopt::stability::{hill, StabilitySettings};
+use gearopt::stability::{hill, tracking, StabilitySettings};
 use nalgebra::DMatrix;
 use std::hint::black_box;
 use std::path::Path;
@@ -40,6 +40,16 @@ fn bench(c: &mut Criterion) {
                 let (s, dp) = sys.linearisation(&lam);
                 hill(s, omega, dp, &st).unwrap()
             })
+        });
+        // The continued exponents: from the previous point's (prepared once) to this one.
+        let before = &r.points[r.points.len() / 2 - 1].point;
+        let (s, dp) = sys.linearisation(before.x());
+        let prev = tracking::start(s, before.s, before.param(), dp, &st, None).unwrap();
+        let (s, dp) = sys.linearisation(&lam);
+        let (s, dp) = (s.clone(), dp.clone());
+        assert!(tracking::step(&prev, &s, q.s, omega, &dp, &st).is_some());
+        g.bench_function(format!("{name}_continued_step"), |b| {
+            b.iter(|| tracking::step(&prev, &s, black_box(q.s), omega, &dp, &st))
         });
     }
 }

@@ -30,7 +30,8 @@ pub fn eigenvalues(a: &mut [f64], n: usize) -> Result<Vec<Complex64>, EigenError
 }
 
 /// Solves `a·x = b` for the `n × n` complex row-major matrix `a` by Gaussian elimination with
-/// partial pivoting, in place (`a` is overwritten by its factors, `b` by `x`): the inner solve
+/// partial pivoting, in place (`a` is overwritten by its factors, with the inverse pivots on
+/// the diagonal, `b` by `x`): the inner solve
 /// of the continued Hill exponents. `false` when a pivot is zero or not finite (singular to
 /// working precision).
 pub fn solve_complex(a: &mut [Complex64], n: usize, b: &mut [Complex64]) -> bool {
@@ -62,7 +63,10 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
                 b.swap(k * m + c, p * m + c);
             }
         }
-        let inv = a[k * n + k].conj() / best;
+        // One division per pivot (latency-bound at these orders); the factor stays on the
+        // diagonal for the back substitution.
+        let inv = a[k * n + k].conj() * (1.0 / best);
+        a[k * n + k] = inv;
         let (a_top, a_rest) = a.split_at_mut((k + 1) * n);
         let (b_top, b_rest) = b.split_at_mut((k + 1) * m);
         let (a_pivot, b_pivot) = (&a_top[k * n + k + 1..k * n + n], &b_top[k * m..]);
@@ -81,8 +85,7 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
         }
     }
     for k in (0..n).rev() {
-        let d = a[k * n + k];
-        let inv = d.conj() / d.norm_sqr();
+        let inv = a[k * n + k];
         for j in 0..m {
             let mut s = b[k * m + j];
             for c in k + 1..n {

@@ -832,3 +832,22 @@ fn commands_share_a_folder_and_each_run_has_a_manifest() {
     std::fs::write(d.join("map.csv"), "omega,b,n,impacts,label\n").unwrap();
     assert!(read_manifest(&d, "map").is_err());
 }
+
+/// A closed stdout (`gearopt sweep … | head -1` after head has exited) is not a panic: the
+/// summary is dropped, the files are written and the exit code is that of the work.
+#[test]
+fn closed_stdout_is_not_a_panic() {
+    let dir = temp_dir("closed_stdout");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = gearopt()
+        .args(["sweep", paper_path().to_str().unwrap(), "--out"])
+        .arg(&dir)
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{:?}: {err}", out.status);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(dir.join("branch.csv").exists() && dir.join("sweep.manifest.json").exists());
+}

@@ -71,11 +71,17 @@ const MAX_ABERTH: usize = 12;
 /// Newton iterations allowed for one root.
 const MAX_NEWTON: usize = 8;
 
-/// Hill problems with at most this many eigenvalues are continued whole where the selection
-/// reaches beyond the extended strip (see [`Coverage::All`]): with few copies of each exponent
-/// (H = 1), the selection at low Ω needs eigenvalues far outside the strip, and continuing all
-/// of them costs a few small solves per root against one dense eigenproblem.
+/// Hill problems with at most this many eigenvalues are always continued whole (see
+/// [`Coverage::All`]): with few copies of each exponent (H = 1), the selection at low Ω needs
+/// eigenvalues far outside the strip, and continuing all of them costs a few small solves per
+/// root against one dense eigenproblem.
 const WHOLE_MAX: usize = 24;
+
+/// Up to this many eigenvalues, the whole set is continued where the strip cannot hold the
+/// selection (low Ω, where the copies that would land in the strip are poor ones): 2H+2-square
+/// solves for each of the 2n(2H+1) roots cost less than the dense eigenproblem of order
+/// 2n(2H+1) up to about this size (measured: AFT H = 5 and H = 9 of the paper's problem).
+const WHOLE_FALLBACK_MAX: usize = 80;
 
 /// How [`Characteristic::eval_into`] returns `dT/ds`.
 enum Derivative<'a> {
@@ -334,6 +340,10 @@ struct Root {
     v: Option<DVector<Complex64>>,
     /// The root at the previous point of the continuation, for the linear predictor.
     before: Option<Complex64>,
+    /// The change of the null vector from the previous point, for the same predictor: Newton's
+    /// method converges on (s, v) together, so a predicted s with the previous v starts it
+    /// with an error of the order of the step.
+    v_step: Option<DVector<Complex64>>,
     /// A band-edge root that is its own mirror `conj(s) + iΩ` (a real negative multiplier).
     /// Established by the dense computation or by a cluster solve at a coalescence, never by
     /// a root arriving at the edge alone: a pair that splits into two such roots between two
@@ -522,8 +532,10 @@ pub fn start(
     // nothing to prepare when the exponents are not continued (`stability.track = false`).
     let coverage = if eig.len() <= WHOLE_MAX {
         Some(Coverage::All)
+    } else if sel.reach <= strip_limit(omega, st) {
+        Some(Coverage::Strip)
     } else {
-        (sel.reach <= strip_limit(omega, st)).then_some(Coverage::Strip)
+        (eig.len() <= WHOLE_FALLBACK_MAX).then_some(Coverage::All)
     };
     let mut roots = match coverage {
         Some(c) if st.track && sel.consistent => {
@@ -584,6 +596,7 @@ fn roots_of(
             s: z,
             back: z,
             v: None,
+            v_step: None,
             edge,
         })
         .collect();
@@ -611,6 +624,8 @@ struct Guess<'a> {
     back: Complex64,
     edge: bool,
     v: Option<&'a DVector<Complex64>>,
+    /// The previous change of v and the ratio of the steps, for the predicted v.
+    v_step: Option<(&'a DVector<Complex64>, f64)>,
 }
 
 /// The roots of `T` near the guesses (upper half plane; the conjugates are implied). Guesses
@@ -733,6 +748,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     s,
                     v: None,
                     before: None,
+                    v_step: None,
                     edge,
                 }));
             } else {
@@ -741,6 +757,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     s,
                     v: None,
                     before: None,
+                    v_step: None,
                     edge: false,
                 }));
             }
@@ -832,17 +849,23 @@ fn aberth(ch: &Characteristic, z: &mut [Complex64], mode: Mode) -> bool {
 /// fails; a complex root must stay off the real axis and a real one on it.
 fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
     let real = g.s.im == 0.0;
-    let fresh;
-    let v0 = match g.v {
-        Some(v) => v,
-        None => {
+    let (fresh, predicted);
+    let v0 = match (g.v, g.v_step) {
+        (Some(v), Some((dv, ratio))) if ratio != 0.0 => {
+            predicted = v + dv * Complex64::new(ratio, 0.0);
+            &predicted
+        }
+        (Some(v), _) => v,
+        (None, _) => {
             fresh = ch.start_vector(g.s)?;
             &fresh
         }
     };
-    let (root, v) = ch
-        .refine(g.s, v0)
-        .or_else(|| (g.back != g.s).then(|| ch.refine(g.back, v0)).flatten())?;
+    let (root, v) = ch.refine(g.s, v0).or_else(|| {
+        (g.back != g.s)
+            .then(|| ch.refine(g.back, g.v.unwrap_or(v0)))
+            .flatten()
+    })?;
     // A jump to a copy shifted by iΩ (half the spacing of the copies) is not a continuation.
     // A landing on another eigenvalue of the strip duplicates it (`distinct`), and one on an
     // eigenvalue beyond the strip, whose mirror is in the set already, leaves a multiplier
@@ -852,24 +875,26 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
         return None;
     }
     let on_axis = root.im.abs() <= 1e-9 * (1.0 + root.norm());
-    let (s, v, before) = match (real, on_axis) {
-        (true, true) => (Complex64::new(root.re, 0.0), v, g.back),
+    let (s, v, before, v_step) = match (real, on_axis) {
+        (true, true) => (Complex64::new(root.re, 0.0), v, g.back, true),
         // A real root leaving the axis or a complex one reaching it, while no neighbour is
         // close enough for a cluster: not a continuation.
         (true, false) | (false, true) => return None,
         // A pair that crossed the real axis: its upper member is now the conjugate.
-        (false, false) if root.im < 0.0 => (root.conj(), v.map(|z| z.conj()), g.back.conj()),
-        (false, false) => (root, v, g.back),
+        (false, false) if root.im < 0.0 => (root.conj(), v.map(|z| z.conj()), g.back.conj(), false),
+        (false, false) => (root, v, g.back, true),
     };
     // A root keeps its band-edge role: one arriving at the edge alone may have left a partner
     // behind (see [`Root::edge`]), and a band-edge root leaves the edge only with its partner.
     if on_edge(s, omega) != g.edge {
         return None;
     }
+    let v_step = g.v.filter(|_| v_step).map(|p| &v - p);
     Some(Root {
         s,
         v: Some(v),
         before: Some(before),
+        v_step,
         edge: g.edge,
     })
 }
@@ -899,16 +924,19 @@ pub fn step(
         .iter()
         .map(|r| {
             let mut g = r.s + (r.s - r.before.unwrap_or(r.s)) * ratio;
+            let mut v_step = r.v_step.as_ref().map(|d| (d, ratio));
             if r.s.im == 0.0 {
                 g.im = 0.0;
             } else if g.im <= 0.0 {
                 // An extrapolation across the axis: the conjugate is the upper member.
                 g = g.conj();
+                v_step = None;
             }
             Guess {
                 s: g,
                 back: r.s,
                 v: r.v.as_ref(),
+                v_step,
                 edge: r.edge,
             }
         })
@@ -950,6 +978,7 @@ pub fn step(
             s: m,
             v: Some(v),
             before: None,
+            v_step: None,
             edge: false,
         });
     }

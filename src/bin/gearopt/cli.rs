@@ -289,8 +289,8 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
         set.write(name, bytes)?;
     }
     if !a.problem.quiet {
-        print!("{}", response::sweep_text(&problem, &resp, elapsed));
-        println!(
+        say!("{}", response::sweep_text(&problem, &resp, elapsed));
+        sayln!(
             "wrote {}/{{branch.csv, sweep_summary.json, sweep.png, sweep.svg}}",
             dir.display()
         );
@@ -340,7 +340,7 @@ fn run_sweep(a: &SweepArgs) -> Result<i32> {
             eprintln!("warning: validation at Ω = {omega} failed: {why}");
         }
         let ms = t.elapsed().as_secs_f64() * 1e3;
-        println!(
+        sayln!(
             "{}",
             response::validation_text(&val, ms, &file.display().to_string())
         );
@@ -398,11 +398,11 @@ fn run_convert(a: &ConvertArgs) -> Result<i32> {
         ],
     )?;
     if !a.problem.quiet {
-        print!(
+        say!(
             "{}",
             gearopt::report::units::conversion_text(&problem, &phys.conversion)
         );
-        println!(
+        sayln!(
             "wrote {} and {}",
             model_file.display(),
             dir.join("conversion.json").display()

@@ -1,5 +1,20 @@
 //! The `gearopt` command line: argument parsing, calls into the library, report writing.
 
+/// `print!`/`println!` that do not panic when stdout is closed (`gearopt sweep … | head -1`):
+/// the printed summary is a convenience, the written files are the result.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($t)*);
+    }};
+}
+macro_rules! sayln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 mod cli;
 mod map;
 mod optimise;

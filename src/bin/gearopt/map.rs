@@ -107,8 +107,8 @@ pub fn run_map(a: &MapArgs) -> Result<i32> {
     ];
     OutputSet::write_all(&dir, "map", &files)?;
     if !a.problem.quiet {
-        print!("{}", summary.text(&cfg));
-        println!(
+        say!("{}", summary.text(&cfg));
+        sayln!(
             "wrote {}/{{map.csv, boundaries.csv, map_summary.json, map.png, map.svg}}",
             dir.display()
         );

@@ -111,11 +111,11 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
         )],
     )?;
     if !a.problem.quiet {
-        print!(
+        say!(
             "{}",
             report::safe_range_text(&problem, &band, &dec, elapsed)
         );
-        println!("wrote {}", dir.join("safe_range.json").display());
+        sayln!("wrote {}", dir.join("safe_range.json").display());
     }
     Ok(if failed_sweeps(&dec.ranges) { 1 } else { 0 })
 }
@@ -207,11 +207,11 @@ pub fn run_optimise(a: &OptimiseArgs) -> Result<i32> {
     set.write("report.md", md.as_bytes())?;
     set.finish()?;
     if !a.problem.quiet {
-        print!(
+        say!(
             "{}",
             report::optimise_text(&problem, &design, &out, elapsed)
         );
-        println!(
+        sayln!(
             "wrote {}/{{report.json, report.md, {}}}",
             dir.display(),
             names.join(", ")

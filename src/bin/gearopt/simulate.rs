@@ -86,9 +86,9 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
             let mut sys = Hbm::new(model, &problem.sweep.form);
             let sols = solutions_at(&resp, &mut sys, w, &cfg.solver);
             if !a.problem.quiet {
-                println!("harmonic-balance solutions at Ω = {w}:");
+                sayln!("harmonic-balance solutions at Ω = {w}:");
                 for (i, (lam, stable)) in sols.iter().enumerate() {
-                    println!(
+                    sayln!(
                         "  {i}: λa = {:.6}, λm = {:.6} ({})",
                         basis::amplitude(lam, 1),
                         lam[0],
@@ -136,7 +136,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
     ];
     OutputSet::write_all(&dir, "simulate", &files)?;
     if !a.problem.quiet {
-        println!(
+        sayln!(
             "gearopt simulate: Ω = {w} from the {label}: {} in {:.1} ms ({} periods, {} variational)",
             match steady.period {
                 Some(k) => format!("period-{k} steady state"),
@@ -146,7 +146,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
             steady.periods,
             steady.variational_periods
         );
-        println!(
+        sayln!(
             "  λ ∈ [{:.6}, {:.6}], mean {:.6}, first-harmonic amplitude {:.6}, impact I = {}, {:.2} separations/period",
             steady.lambda_min,
             steady.lambda_max,
@@ -156,13 +156,13 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<i32> {
             steady.separations_per_period
         );
         if let Some(f) = &steady.floquet {
-            println!(
+            sayln!(
                 "  Floquet: largest |μ| = {:.6} ({})",
                 f.spectral_radius,
                 if f.stable { "stable" } else { "unstable" }
             );
         }
-        println!(
+        sayln!(
             "wrote {}/{{time.csv, poincare.csv, steady.json}}",
             dir.display()
         );
@@ -267,7 +267,7 @@ fn run_ramp(
     )?;
     if !a.problem.quiet {
         let h = r.hysteresis();
-        println!(
+        sayln!(
             "gearopt simulate --sweep: {} Ω points up and down in {:.1} s; the ramps differ (hysteresis) at {} points{}",
             a.points,
             elapsed,
@@ -276,7 +276,7 @@ fn run_ramp(
                 .map(|(f, l)| format!(", Ω ∈ [{f:.4}, {l:.4}]"))
                 .unwrap_or_default()
         );
-        println!("wrote {}/ramp.csv", dir.display());
+        sayln!("wrote {}/ramp.csv", dir.display());
     }
     Ok(0)
 }

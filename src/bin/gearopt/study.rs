@@ -274,7 +274,7 @@ fn finish(
     )?;
     set.finish()?;
     if !quiet {
-        println!(
+        sayln!(
             "gearopt study {}: {} of {} cases recorded ({} failed, {} missing) in {:.1} s; wrote {}/{{results.csv, results.jsonl, summary.json, report.md{}}}",
             study.name,
             c.recorded,
@@ -417,7 +417,7 @@ fn run_merge(m: &MergeArgs) -> Result<i32> {
         gearopt::report::to_json("study.json", &manifest)?.as_bytes(),
     )?;
     if !m.quiet {
-        println!(
+        sayln!(
             "merged {} folder(s): {} records of {} cases; missing: {}; duplicated: {}",
             dirs.len(),
             c.recorded,
@@ -480,7 +480,7 @@ fn write_sbatch(study: &Study, dir: &Path, n: usize, quiet: bool) -> Result<i32>
     let path = dir.join("study.sbatch");
     write_atomic(&path, script.as_bytes())?;
     if !quiet {
-        println!(
+        sayln!(
             "wrote {p}\nsubmit:  sbatch {p}\nmerge when the array has finished:\n  {bin} study merge {d} --out {d}/merged",
             p = path.display(),
             bin = bin.display(),
