@@ -38,7 +38,9 @@
 //! Small Hill problems (at most [`WHOLE_MAX`] eigenvalues: the first-order form) are continued
 //! whole instead ([`Coverage::All`], docs/model.md §5.3): no strip and no mirrors, completeness
 //! by the count 2·n·(2H+1). With H = 1 the selection at low Ω reaches eigenvalues far outside
-//! the strip, which the strip could not continue.
+//! the strip, which the strip could not continue. Roots of a whole set beyond the selection's
+//! reach are *spectators*, refined only until they are surely continuous, and fully (with the
+//! selection made again) when they come within reach.
 //!
 //! Otherwise the caller falls back to the dense computation, which also starts every run of
 //! points and is compared with the continued set at the end of each run ([`same_exponents`]).
@@ -70,6 +72,15 @@ const MAX_ABERTH: usize = 12;
 
 /// Newton iterations allowed for one root.
 const MAX_NEWTON: usize = 8;
+
+/// A root the selection cannot reach (a *spectator* of a whole set) is accepted after a Newton
+/// step below this (relative): its error is then of order the square of it, far below the
+/// distances that keep it continuous, and it is refined fully if it comes within reach.
+const SPECTATOR_STEP: f64 = 1e-5;
+
+/// Spectators are the roots with |Im s| beyond the previous selection's reach by this many Ω
+/// (and outside the band-edge window): a root moves less than Ω/2 per step (see [`isolated`]).
+const SPECTATOR_MARGIN: f64 = 0.5;
 
 /// Hill problems with at most this many eigenvalues are always continued whole (see
 /// [`Coverage::All`]): with few copies of each exponent (H = 1), the selection at low Ω needs
@@ -228,6 +239,16 @@ impl<'a> Characteristic<'a> {
         s0: Complex64,
         v0: &DVector<Complex64>,
     ) -> Option<(Complex64, DVector<Complex64>)> {
+        self.refine_to(s0, v0, false)
+    }
+
+    /// [`Self::refine`], stopping after a step below [`SPECTATOR_STEP`] if `spectator`.
+    fn refine_to(
+        &self,
+        s0: Complex64,
+        v0: &DVector<Complex64>,
+        spectator: bool,
+    ) -> Option<(Complex64, DVector<Complex64>)> {
         let n = self.order();
         let norm = v0.norm();
         if !(norm > 0.0 && norm.is_finite()) {
@@ -289,7 +310,7 @@ impl<'a> Characteristic<'a> {
             let scale = 1.0 + s.norm();
             let quadratic_done =
                 last > 0.0 && d <= 0.1 * last && d * d * d <= 1e-12 * scale * last * last;
-            if d <= 1e-9 * scale || quadratic_done {
+            if d <= 1e-9 * scale || quadratic_done || (spectator && d <= SPECTATOR_STEP * scale) {
                 return Some((s, v));
             }
             last = d;
@@ -344,6 +365,8 @@ struct Root {
     /// method converges on (s, v) together, so a predicted s with the previous v starts it
     /// with an error of the order of the step.
     v_step: Option<DVector<Complex64>>,
+    /// Refined only as a spectator (to about the square of [`SPECTATOR_STEP`]).
+    coarse: bool,
     /// A band-edge root that is its own mirror `conj(s) + iΩ` (a real negative multiplier).
     /// Established by the dense computation or by a cluster solve at a coalescence, never by
     /// a root arriving at the edge alone: a pair that splits into two such roots between two
@@ -394,6 +417,8 @@ pub struct Track {
     /// this point (the next point is then computed densely).
     roots: Vec<Root>,
     coverage: Coverage,
+    /// The largest |Im s| the selection examined (infinite when not known).
+    reach: f64,
     /// Position on the branch (arc length) and of the previous point of the continuation.
     at: f64,
     before: Option<f64>,
@@ -407,6 +432,7 @@ impl Track {
             stability,
             roots: Vec::new(),
             coverage: Coverage::Strip,
+            reach: f64::INFINITY,
             at,
             before: None,
         }
@@ -485,7 +511,7 @@ fn selection_of(
     omega: f64,
     order: usize,
     st: &StabilitySettings,
-) -> Option<Stability> {
+) -> Option<(Stability, f64)> {
     let mut eig = eigenvalues_of(roots);
     if !distinct(&eig, omega) {
         return None;
@@ -500,7 +526,7 @@ fn selection_of(
         Coverage::All => f64::INFINITY,
     };
     (complete && sel.consistent && sel.reach <= reach)
-        .then(|| Stability::new(s, sel.exponents, true, None))
+        .then(|| (Stability::new(s, sel.exponents, true, None), sel.reach))
 }
 
 /// The order used for reporting exponents.
@@ -561,6 +587,7 @@ pub fn start(
         stability,
         roots,
         coverage: coverage.unwrap_or(Coverage::Strip),
+        reach: sel.reach,
         at,
         before: previous.map(|p| p.at),
     })
@@ -597,6 +624,7 @@ fn roots_of(
             back: z,
             v: None,
             v_step: None,
+            spectator: false,
             edge,
         })
         .collect();
@@ -610,7 +638,7 @@ fn roots_of(
         eig.iter()
             .any(|&z| (z - r.s).norm() <= 1e-7 * (1.0 + z.norm()))
     });
-    let again = selection_of(s, &roots, coverage, omega, ch.order(), st)?;
+    let (again, _) = selection_of(s, &roots, coverage, omega, ch.order(), st)?;
     (found
         && again.stable == dense.stable
         && same_exponents(&again.exponents, &dense.exponents, 1e-7))
@@ -626,6 +654,8 @@ struct Guess<'a> {
     v: Option<&'a DVector<Complex64>>,
     /// The previous change of v and the ratio of the steps, for the predicted v.
     v_step: Option<(&'a DVector<Complex64>, f64)>,
+    /// Beyond the selection's reach: refined as a spectator.
+    spectator: bool,
 }
 
 /// The roots of `T` near the guesses (upper half plane; the conjugates are implied). Guesses
@@ -749,6 +779,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     v: None,
                     before: None,
                     v_step: None,
+                    coarse: false,
                     edge,
                 }));
             } else {
@@ -758,6 +789,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     v: None,
                     before: None,
                     v_step: None,
+                    coarse: false,
                     edge: false,
                 }));
             }
@@ -861,9 +893,9 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
             &fresh
         }
     };
-    let (root, v) = ch.refine(g.s, v0).or_else(|| {
+    let (root, v) = ch.refine_to(g.s, v0, g.spectator).or_else(|| {
         (g.back != g.s)
-            .then(|| ch.refine(g.back, g.v.unwrap_or(v0)))
+            .then(|| ch.refine_to(g.back, g.v.unwrap_or(v0), g.spectator))
             .flatten()
     })?;
     // A jump to a copy shifted by iΩ (half the spacing of the copies) is not a continuation.
@@ -895,6 +927,7 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
         v: Some(v),
         before: Some(before),
         v_step,
+        coarse: g.spectator,
         edge: g.edge,
     })
 }
@@ -913,12 +946,18 @@ pub fn step(
         return None;
     }
     let ch = Characteristic::new(s, omega, dp);
-    let t = 2.0 * PI / omega;
     // Linear extrapolation along the branch from the last two points (constant at the first).
     let ratio = match prev.before {
         Some(b) if prev.at != b => (at - prev.at) / (prev.at - b),
         _ => 0.0,
     };
+    // Roots of a whole set beyond the selection's reach (with a margin for the step) and
+    // outside the band-edge window (which the selection examines at any reach) are spectators.
+    let watch = match prev.coverage {
+        Coverage::All => prev.reach + SPECTATOR_MARGIN * omega,
+        Coverage::Strip => f64::INFINITY,
+    };
+    let near_edge = |z: Complex64| (z.im.abs() - 0.5 * omega).abs() <= 2.0 * st.edge_tol * omega;
     let guesses: Vec<Guess> = prev
         .roots
         .iter()
@@ -937,16 +976,50 @@ pub fn step(
                 back: r.s,
                 v: r.v.as_ref(),
                 v_step,
+                spectator: r.s.im.abs() > watch && !near_edge(r.s),
                 edge: r.edge,
             }
         })
         .collect();
     let mut roots = solve_roots(&ch, &guesses, omega)?;
-    // Roots near the band edge bring their mirrors conj(s) + iΩ, the eigenvalues entering the
-    // extended strip from above (a whole set has them already).
-    let w = Complex64::new(0.0, omega);
     let strip = prev.coverage == Coverage::Strip;
-    for k in (0..roots.len()).filter(|_| strip) {
+    if strip {
+        add_mirrors(&ch, &mut roots, omega, st)?;
+    }
+    if strip {
+        let limit = drop_above(omega, st);
+        roots.retain(|r| r.s.im <= limit);
+    }
+    let (mut stability, mut reach) = selection_of(s, &roots, prev.coverage, omega, ch.order(), st)?;
+    // A spectator that came within reach (or near the band edge) is refined fully and the
+    // selection made again, so that it depends on fully refined roots only.
+    let within = |r: &Root| r.s.im.abs() <= reach + 1e-3 * omega || near_edge(r.s);
+    if roots.iter().any(|r| r.coarse && within(r)) {
+        refine_spectators(&ch, &mut roots, omega)?;
+        (stability, reach) = selection_of(s, &roots, prev.coverage, omega, ch.order(), st)?;
+    }
+    Some(Track {
+        stability,
+        roots,
+        coverage: prev.coverage,
+        reach,
+        at,
+        before: Some(prev.at),
+    })
+}
+
+/// The mirrors `conj(s) + iΩ` of the strip's roots near the band edge: the eigenvalues entering
+/// the extended strip from above (module documentation). `None` when one is not found where it
+/// must be.
+fn add_mirrors(
+    ch: &Characteristic,
+    roots: &mut Vec<Root>,
+    omega: f64,
+    st: &StabilitySettings,
+) -> Option<()> {
+    let t = 2.0 * PI / omega;
+    let w = Complex64::new(0.0, omega);
+    for k in 0..roots.len() {
         let z = roots[k].s;
         if z.im < mirror_from(omega, st) {
             continue;
@@ -979,21 +1052,32 @@ pub fn step(
             v: Some(v),
             before: None,
             v_step: None,
+            coarse: false,
             edge: false,
         });
     }
-    if strip {
-        let limit = drop_above(omega, st);
-        roots.retain(|r| r.s.im <= limit);
+    Some(())
+}
+
+/// Every spectator refined fully from where it stands; `None` if one moves to another root or
+/// across the real axis.
+fn refine_spectators(ch: &Characteristic, roots: &mut [Root], omega: f64) -> Option<()> {
+    let t = 2.0 * PI / omega;
+    for r in roots.iter_mut().filter(|r| r.coarse) {
+        let (z, v) = ch.refine(r.s, r.v.as_ref()?)?;
+        let on_axis = z.im.abs() <= 1e-9 * (1.0 + z.norm());
+        if (z - r.s).norm() * t > CLUSTER || on_axis != (r.s.im == 0.0) {
+            return None;
+        }
+        r.s = if on_axis {
+            Complex64::new(z.re, 0.0)
+        } else {
+            z
+        };
+        r.v = Some(v);
+        r.coarse = false;
     }
-    let stability = selection_of(s, &roots, prev.coverage, omega, ch.order(), st)?;
-    Some(Track {
-        stability,
-        roots,
-        coverage: prev.coverage,
-        at,
-        before: Some(prev.at),
-    })
+    Some(())
 }
 
 /// Whether two exponent sets are the same to `tol` (relative), as multisets.
