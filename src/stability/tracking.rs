@@ -89,10 +89,11 @@ const SPECTATOR_MARGIN: f64 = 0.5;
 const WHOLE_MAX: usize = 24;
 
 /// Up to this many eigenvalues, the whole set is continued where the strip cannot hold the
-/// selection (low Ω, where the copies that would land in the strip are poor ones): 2H+2-square
-/// solves for each of the 2n(2H+1) roots cost less than the dense eigenproblem of order
-/// 2n(2H+1) up to about this size (measured: AFT H = 5 and H = 9 of the paper's problem).
-const WHOLE_FALLBACK_MAX: usize = 80;
+/// selection (low Ω, where the copies that would land in the strip are poor ones). Measured on
+/// the paper's problem: at AFT H = 5 (44 eigenvalues) it carries the low-Ω points (436 → 553 of
+/// 583 continued, the sweep 15 % faster); at H = 9 (76) the whole set at Ω ≤ 0.17 did not
+/// continue (the same 554 of 580 points) and its preparation made the sweep ≈ 15 % slower.
+const WHOLE_FALLBACK_MAX: usize = 48;
 
 /// How [`Characteristic::eval_into`] returns `dT/ds`.
 enum Derivative<'a> {
