@@ -31,9 +31,8 @@ pub fn eigenvalues(a: &mut [f64], n: usize) -> Result<Vec<Complex64>, EigenError
 
 /// Solves `a·x = b` for the `n × n` complex row-major matrix `a` by Gaussian elimination with
 /// partial pivoting, in place (`a` is overwritten by its factors, with the inverse pivots on
-/// the diagonal, `b` by `x`): the inner solve
-/// of the continued Hill exponents. `false` when a pivot is zero or not finite (singular to
-/// working precision).
+/// the diagonal, `b` by `x`): the inner solve of the continued Hill exponents. `false` when a
+/// pivot is zero or not finite (singular to working precision).
 pub fn solve_complex(a: &mut [Complex64], n: usize, b: &mut [Complex64]) -> bool {
     solve_complex_many(a, n, b, 1)
 }

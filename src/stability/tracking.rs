@@ -986,8 +986,6 @@ pub fn step(
     let strip = prev.coverage == Coverage::Strip;
     if strip {
         add_mirrors(&ch, &mut roots, omega, st)?;
-    }
-    if strip {
         let limit = drop_above(omega, st);
         roots.retain(|r| r.s.im <= limit);
     }
