@@ -240,21 +240,20 @@ impl<'a> Characteristic<'a> {
         s0: Complex64,
         v0: &DVector<Complex64>,
     ) -> Option<(Complex64, DVector<Complex64>)> {
-        self.refine_to(s0, v0, false)
+        self.refine_to(s0, v0, None, false)
     }
 
-    /// [`Self::refine`], stopping after a step below [`SPECTATOR_STEP`] if `spectator`.
+    /// [`Self::refine`] from the predicted vector `v0 + ratio·dv` if `shift = (dv, ratio)`
+    /// (formed in the workspace), stopping after a step below [`SPECTATOR_STEP`] if
+    /// `spectator`.
     fn refine_to(
         &self,
         s0: Complex64,
         v0: &DVector<Complex64>,
+        shift: Option<(&DVector<Complex64>, f64)>,
         spectator: bool,
     ) -> Option<(Complex64, DVector<Complex64>)> {
         let n = self.order();
-        let norm = v0.norm();
-        if !(norm > 0.0 && norm.is_finite()) {
-            return None;
-        }
         let mut guard = self.work.borrow_mut();
         let NewtonWork {
             t,
@@ -264,10 +263,18 @@ impl<'a> Characteristic<'a> {
             m,
             step,
         } = &mut *guard;
-        let inv = 1.0 / norm;
-        for (ur, &x) in u.iter_mut().zip(v0.iter()) {
-            *ur = x * inv;
+        u.copy_from_slice(v0.as_slice());
+        if let Some((dv, ratio)) = shift {
+            for (ur, &d) in u.iter_mut().zip(dv.iter()) {
+                *ur += d * ratio;
+            }
         }
+        let norm = u.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / norm;
+        u.iter_mut().for_each(|z| *z *= inv);
         let mut v = DVector::from_column_slice(u);
         let mut s = s0;
         let zero = Complex64::new(0.0, 0.0);
@@ -882,21 +889,18 @@ fn aberth(ch: &Characteristic, z: &mut [Complex64], mode: Mode) -> bool {
 /// fails; a complex root must stay off the real axis and a real one on it.
 fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
     let real = g.s.im == 0.0;
-    let (fresh, predicted);
-    let v0 = match (g.v, g.v_step) {
-        (Some(v), Some((dv, ratio))) if ratio != 0.0 => {
-            predicted = v + dv * Complex64::new(ratio, 0.0);
-            &predicted
-        }
-        (Some(v), _) => v,
-        (None, _) => {
+    let fresh;
+    let v0 = match g.v {
+        Some(v) => v,
+        None => {
             fresh = ch.start_vector(g.s)?;
             &fresh
         }
     };
-    let (root, v) = ch.refine_to(g.s, v0, g.spectator).or_else(|| {
+    let shift = g.v.and(g.v_step).filter(|&(_, ratio)| ratio != 0.0);
+    let (root, v) = ch.refine_to(g.s, v0, shift, g.spectator).or_else(|| {
         (g.back != g.s)
-            .then(|| ch.refine_to(g.back, g.v.unwrap_or(v0), g.spectator))
+            .then(|| ch.refine_to(g.back, v0, None, g.spectator))
             .flatten()
     })?;
     // A jump to a copy shifted by iΩ (half the spacing of the copies) is not a continuation.
