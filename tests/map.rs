@@ -227,17 +227,17 @@ fn bad_parameter_ranges_are_rejected() {
     assert!(domain_map(&p.model, &cfg, &|| {}).is_err());
 }
 
-/// The map with continued exponents (the fast path) against the map with the dense Hill
-/// computation at every point: every label and every state boundary the same (issue 16), on
-/// the b plane, which crosses the folds, impacts and period doublings of the paper's problem.
-#[test]
-fn continued_and_dense_exponents_give_the_same_map() {
-    let p = common::paper();
-    let mut cfg = config(Param::B, (0.1, 2.0), 401, 120);
+/// The map of `cfg` with continued exponents (the fast path) against the map with the dense
+/// Hill computation at every point: every label and every state boundary the same (issue 16).
+/// Returns the boundary kinds compared.
+fn assert_continued_equals_dense(
+    model: &Model,
+    mut cfg: MapConfig,
+) -> std::collections::BTreeSet<&'static str> {
     cfg.sweep.stability.track = true;
-    let fast = compute(&p.model, &cfg);
+    let fast = compute(model, &cfg);
     cfg.sweep.stability.track = false;
-    let dense = compute(&p.model, &cfg);
+    let dense = compute(model, &cfg);
     let mut kinds = std::collections::BTreeSet::new();
     for (a, b) in fast.rows.iter().zip(&dense.rows) {
         assert_eq!(a.states, b.states, "labels of the row {}", a.y);
@@ -248,9 +248,40 @@ fn continued_and_dense_exponents_give_the_same_map() {
             kinds.insert(x.kind);
         }
     }
+    kinds
+}
+
+/// Continued against dense exponents on the b plane, which crosses the folds, impacts and
+/// period doublings of the paper's problem.
+#[test]
+fn continued_and_dense_exponents_give_the_same_map() {
+    let p = common::paper();
+    let kinds = assert_continued_equals_dense(&p.model, config(Param::B, (0.1, 2.0), 401, 120));
     // The comparison covers stability changes, not only impact boundaries.
     assert!(
         kinds.contains("fold") && kinds.contains("period_doubling"),
         "{kinds:?}"
     );
+}
+
+/// The same on rows of the bundled fpm plane around fpm = 0.8168, where a complex pair of
+/// exponents meets on the real axis and splits into two real ones between two branch points
+/// (Ω ≈ 0.6535) of a branch that folds twice just above: a cluster solve there once landed on
+/// an exponent near 2Ω that another root already continued (caught only by the distinctness
+/// test) and, with spectators refined less, gave 4/1-2 where the dense computation gives 3/1-2.
+#[test]
+fn continued_exponents_through_a_coalescence_on_the_axis() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_fpm.toml");
+    let p = gearopt::config::load_problem(
+        &path,
+        &[
+            "map.y_range=[0.8112, 0.8224]".into(),
+            "map.grid=\"801x3\"".into(),
+        ],
+    )
+    .unwrap();
+    let cfg = p.map.unwrap();
+    assert!(cfg.ys().iter().any(|y| (y - 0.8168).abs() < 1e-12));
+    let kinds = assert_continued_equals_dense(&p.model, cfg);
+    assert!(kinds.contains("fold"), "{kinds:?}");
 }

@@ -67,6 +67,11 @@ const CLUSTER_REACH: f64 = 0.5;
 /// Eigenvalues closer than this (in units of `T·Δs`) are not resolved as two.
 const DISTINCT: f64 = 1e-6;
 
+/// The same for a pair with a spectator in it (refined to about 1e-6 relative, see
+/// [`SPECTATOR_STEP`]): two roots this close would have been solved as a cluster, so a pair
+/// this close is one root that two continued roots converged to.
+const DISTINCT_COARSE: f64 = 1e-3;
+
 /// Iterations allowed for a cluster.
 const MAX_ABERTH: usize = 12;
 
@@ -74,9 +79,12 @@ const MAX_ABERTH: usize = 12;
 const MAX_NEWTON: usize = 8;
 
 /// A root the selection cannot reach (a *spectator* of a whole set) is accepted after a Newton
-/// step below this (relative): its error is then of order the square of it, far below the
-/// distances that keep it continuous, and it is refined fully if it comes within reach.
-const SPECTATOR_STEP: f64 = 1e-5;
+/// step below this (relative): its error is then of order the square of it (1e-6), a thousandth
+/// of the distances that keep it continuous (a cluster at `CLUSTER/T`, a copy at Ω/2; two roots
+/// that run together are solved as a cluster at the next step), and it is refined fully if it
+/// comes within reach. Most spectators then take one iteration (1e-5 took two: −40 % of their
+/// iterations, measured on the b-plane map).
+const SPECTATOR_STEP: f64 = 1e-3;
 
 /// Spectators are the roots with |Im s| beyond the previous selection's reach by this many Ω
 /// (and outside the band-edge window): a root moves less than Ω/2 per step (see [`isolated`]).
@@ -492,14 +500,27 @@ fn eigenvalues_of(roots: &[Root]) -> Vec<Complex64> {
     out
 }
 
-/// No two eigenvalues closer than `DISTINCT/T`: two continued roots that converged to one
-/// eigenvalue (or onto a double root, where neither method resolves them) are not two.
-fn distinct(eig: &[Complex64], omega: f64) -> bool {
+/// No two eigenvalues (the roots and their conjugates) closer than `DISTINCT/T`, or
+/// `DISTINCT_COARSE/T` where one of them is a spectator's: two continued roots that converged
+/// to one eigenvalue (or onto a double root, where neither method resolves them) are not two.
+fn distinct(roots: &[Root], omega: f64) -> bool {
     let t = 2.0 * PI / omega;
-    eig.iter().enumerate().all(|(k, &a)| {
-        eig[k + 1..]
-            .iter()
-            .all(|&b| (a - b).norm_sqr() * t * t >= DISTINCT * DISTINCT)
+    let apart = |a: Complex64, b: Complex64, coarse: bool| {
+        let d = if coarse { DISTINCT_COARSE } else { DISTINCT };
+        (a - b).norm_sqr() * t * t >= d * d
+    };
+    let images = |r: &Root| [Some(r.s), (r.s.im != 0.0).then(|| r.s.conj())];
+    roots.iter().enumerate().all(|(k, a)| {
+        // A complex root and its own conjugate (a pair meeting on the axis), then the others.
+        (a.s.im == 0.0 || apart(a.s, a.s.conj(), a.coarse))
+            && roots[k + 1..].iter().all(|b| {
+                images(a).into_iter().flatten().all(|x| {
+                    images(b)
+                        .into_iter()
+                        .flatten()
+                        .all(|y| apart(x, y, a.coarse || b.coarse))
+                })
+            })
     })
 }
 
@@ -520,10 +541,10 @@ fn selection_of(
     order: usize,
     st: &StabilitySettings,
 ) -> Option<(Stability, f64)> {
-    let mut eig = eigenvalues_of(roots);
-    if !distinct(&eig, omega) {
+    if !distinct(roots, omega) {
         return None;
     }
+    let mut eig = eigenvalues_of(roots);
     let complete = match coverage {
         Coverage::Strip => true,
         Coverage::All => eig.len() == hill_count(s, order),
@@ -810,20 +831,30 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
 /// A cluster on the real axis: one complex root near its conjugate, or two real roots near
 /// each other. Both configurations are tried (the previous one first): the iteration keeps
 /// the symmetry of its start, so it finds the pair only from a pair, the reals only from reals.
+/// As for any cluster, the roots found must lie where the guesses were (within
+/// `CLUSTER_REACH/T`): the pair iteration can converge to a root far away (seen: a pair at the
+/// axis landing on a root at 2Ω, which another root already continued).
 fn self_conjugate(ch: &Characteristic, idx: &[usize], guesses: &[Guess]) -> Option<Vec<Complex64>> {
     let zs: Vec<Complex64> = {
         let mut v: Vec<usize> = idx.to_vec();
         v.dedup();
         v.iter().map(|&i| guesses[i].s).collect()
     };
+    let t = 2.0 * PI / ch.omega;
+    let near_start = |w: &Complex64| {
+        zs.iter()
+            .any(|g| (g - w).norm().min((g.conj() - w).norm()) * t <= CLUSTER_REACH)
+    };
     let as_pair = |c: Complex64, h: f64| -> Option<Vec<Complex64>> {
         let mut z = vec![Complex64::new(c.re, h.abs())];
-        (aberth(ch, &mut z, Mode::ConjugatePair) && z[0].im > 1e-9 * (1.0 + z[0].norm()))
-            .then_some(z)
+        (aberth(ch, &mut z, Mode::ConjugatePair)
+            && z[0].im > 1e-9 * (1.0 + z[0].norm())
+            && z.iter().all(near_start))
+        .then_some(z)
     };
     let as_reals = |a: f64, b: f64| -> Option<Vec<Complex64>> {
         let mut z = vec![Complex64::new(a, 0.0), Complex64::new(b, 0.0)];
-        aberth(ch, &mut z, Mode::Real).then_some(z)
+        (aberth(ch, &mut z, Mode::Real) && z.iter().all(near_start)).then_some(z)
     };
     match zs.as_slice() {
         [z] if z.im != 0.0 => as_pair(*z, z.im).or_else(|| as_reals(z.re - z.im, z.re + z.im)),
