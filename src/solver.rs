@@ -125,6 +125,7 @@ where
     let diverged = |res: f64| !res.is_finite() || res > 1e8 * r0.max(1.0);
     match s.method {
         Method::Newton => {
+            let mut dx = DVector::zeros(n);
             while stats.residual > s.tol {
                 if stats.iterations >= s.max_iter {
                     return Err(SolveError::NotConverged {
@@ -134,10 +135,13 @@ where
                         tol: s.tol,
                     });
                 }
-                let dx = jac.clone().lu().solve(&r).ok_or(SolveError::Singular {
-                    method,
-                    iterations: stats.iterations,
-                })?;
+                dx.copy_from(&r);
+                if !jac.clone().lu().solve_mut(&mut dx) {
+                    return Err(SolveError::Singular {
+                        method,
+                        iterations: stats.iterations,
+                    });
+                }
                 *x -= &dx;
                 stats.iterations += 1;
                 f(x, &mut r, Some(&mut jac));

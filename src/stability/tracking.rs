@@ -112,16 +112,30 @@ enum Derivative<'a> {
     Skip,
 }
 
-/// The buffers of [`Characteristic::refine`], reused by every root of a step (it runs a few
-/// million times per map and must not allocate per iteration).
+/// The buffers of [`Characteristic::refine`] and [`Characteristic::log_derivative`], reused by
+/// every root of a step (they run a few million times per map and must not allocate per
+/// iteration).
 struct NewtonWork {
     t: DMatrix<Complex64>,
-    u: Vec<Complex64>,
-    pv: Vec<Complex64>,
-    dtv: Vec<Complex64>,
-    /// The bordered matrix, row-major, and the right-hand side (overwritten by the step).
-    m: Vec<Complex64>,
-    step: Vec<Complex64>,
+    /// In one allocation: the normalisation u, `∂P/∂λ·v`, `dT/ds·v` (n each), the bordered
+    /// matrix (row-major, (n+1)²) and its right-hand side (n+1, overwritten by the step).
+    newton: Vec<Complex64>,
+    /// dT/ds, and T and dT/ds row-major for the solve of the logarithmic derivative (sized at
+    /// the first cluster: most characteristics never need them).
+    dt: DMatrix<Complex64>,
+    rows: Vec<Complex64>,
+}
+
+impl NewtonWork {
+    fn new(n: usize) -> Self {
+        let zero = Complex64::new(0.0, 0.0);
+        NewtonWork {
+            t: DMatrix::zeros(n, n),
+            newton: vec![zero; 3 * n + (n + 1) * (n + 2)],
+            dt: DMatrix::zeros(0, 0),
+            rows: Vec::new(),
+        }
+    }
 }
 
 /// The characteristic matrix `T(s) = A(s) + B(s)·∂P/∂λ` of one periodic solution.
@@ -136,21 +150,11 @@ impl<'a> Characteristic<'a> {
     /// For the structure, Ω and the mesh-force Jacobian `∂P/∂λ` (real Fourier basis) of the
     /// solution; the same inputs as [`hill`](super::hill).
     pub fn new(structure: &'a Structure, omega: f64, dp: &'a DMatrix<f64>) -> Self {
-        let n = dp.nrows();
-        let zero = Complex64::new(0.0, 0.0);
-        let work = NewtonWork {
-            t: DMatrix::zeros(n, n),
-            u: vec![zero; n],
-            pv: vec![zero; n],
-            dtv: vec![zero; n],
-            m: vec![zero; (n + 1) * (n + 1)],
-            step: vec![zero; n + 1],
-        };
         Characteristic {
             structure,
             omega,
             dp,
-            work: std::cell::RefCell::new(work),
+            work: std::cell::RefCell::new(NewtonWork::new(dp.nrows())),
         }
     }
 
@@ -263,14 +267,11 @@ impl<'a> Characteristic<'a> {
     ) -> Option<(Complex64, DVector<Complex64>)> {
         let n = self.order();
         let mut guard = self.work.borrow_mut();
-        let NewtonWork {
-            t,
-            u,
-            pv,
-            dtv,
-            m,
-            step,
-        } = &mut *guard;
+        let NewtonWork { t, newton, .. } = &mut *guard;
+        let (u, rest) = newton.split_at_mut(n);
+        let (pv, rest) = rest.split_at_mut(n);
+        let (dtv, rest) = rest.split_at_mut(n);
+        let (m, step) = rest.split_at_mut((n + 1) * (n + 1));
         u.copy_from_slice(v0.as_slice());
         if let Some((dv, ratio)) = shift {
             for (ur, &d) in u.iter_mut().zip(dv.iter()) {
@@ -358,12 +359,18 @@ impl<'a> Characteristic<'a> {
     /// iteration ([`aberth`]); `None` where T is singular to working precision.
     fn log_derivative(&self, s: Complex64) -> Option<Complex64> {
         let n = self.order();
-        let mut t = DMatrix::zeros(n, n);
-        let mut dt = DMatrix::zeros(n, n);
-        self.eval(s, &mut t, &mut dt);
-        let mut a: Vec<Complex64> = (0..n * n).map(|k| t[(k / n, k % n)]).collect();
-        let mut x: Vec<Complex64> = (0..n * n).map(|k| dt[(k / n, k % n)]).collect();
-        solve_complex_many(&mut a, n, &mut x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
+        let mut guard = self.work.borrow_mut();
+        let NewtonWork { t, dt, rows, .. } = &mut *guard;
+        if dt.nrows() != n {
+            *dt = DMatrix::zeros(n, n);
+            rows.resize(2 * n * n, Complex64::new(0.0, 0.0));
+        }
+        self.eval(s, t, dt);
+        let (a, x) = rows.split_at_mut(n * n);
+        for k in 0..n * n {
+            (a[k], x[k]) = (t[(k / n, k % n)], dt[(k / n, k % n)]);
+        }
+        solve_complex_many(a, n, x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
     }
 }
 
@@ -721,6 +728,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
     // A root that Newton's method does not find on its own is usually at a coalescence that the
     // step jumped into (a pair that split into two reals, or the reverse): it is solved again
     // together with its nearest neighbour, a few times at most.
+    let mut members = Vec::with_capacity(pts.len());
     'attempt: for _ in 0..4 {
         let mut roots = Vec::with_capacity(guesses.len() + 1);
         let mut done = vec![false; pts.len()];
@@ -728,7 +736,8 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
             if done[k] {
                 continue;
             }
-            let members: Vec<usize> = (0..pts.len()).filter(|&j| label[j] == label[k]).collect();
+            members.clear();
+            members.extend((0..pts.len()).filter(|&j| label[j] == label[k]));
             members.iter().for_each(|&j| done[j] = true);
             let has_conj = members.iter().any(|&j| pts[j].1);
             if members.iter().all(|&j| pts[j].1) {
