@@ -41,6 +41,19 @@ pub fn solve_complex(a: &mut [Complex64], n: usize, b: &mut [Complex64]) -> bool
 /// million times per map (orders 2H+2), so it neither allocates nor takes square roots
 /// (pivots by `|re|² + |im|²`).
 pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
+    // The orders of the bordered Newton systems (first order; AFT H = 5, 9) compiled for their
+    // size, so that the loops unroll: the same operations in the same order, hence the same
+    // results.
+    match (n, m) {
+        (4, 1) => eliminate(a, 4, b, 1),
+        (12, 1) => eliminate(a, 12, b, 1),
+        (20, 1) => eliminate(a, 20, b, 1),
+        _ => eliminate(a, n, b, m),
+    }
+}
+
+#[inline(always)]
+fn eliminate(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
     assert_eq!(a.len(), n * n);
     assert_eq!(b.len(), n * m);
     for k in 0..n {

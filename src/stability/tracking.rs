@@ -323,8 +323,8 @@ impl<'a> Characteristic<'a> {
             // Quadratic convergence: after a step of 1e-9 the error is of order 1e-18/gap.
             // Earlier, two steps δ₁, δ₂ in the quadratic regime estimate the constant
             // K = |δ₂|/|δ₁|², so the error left after δ₂ is K·|δ₂|² = |δ₂|³/|δ₁|².
-            let d = step[n].norm();
-            let scale = 1.0 + s.norm();
+            let d = abs(step[n]);
+            let scale = 1.0 + abs(s);
             let quadratic_done =
                 last > 0.0 && d <= 0.1 * last && d * d * d <= 1e-12 * scale * last * last;
             if d <= 1e-9 * scale || quadratic_done || (spectator && d <= SPECTATOR_STEP * scale) {
@@ -372,6 +372,13 @@ impl<'a> Characteristic<'a> {
         }
         solve_complex_many(a, n, x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
     }
+}
+
+/// |z| as the square root of |z|², not by `hypot` (which guards against overflow at several
+/// times the cost): for the tests of every Newton iteration, on values far from overflow.
+#[inline]
+fn abs(z: Complex64) -> f64 {
+    z.norm_sqr().sqrt()
 }
 
 /// One continued root of `det T(s) = 0` in the closed upper half plane (a real root has
@@ -948,10 +955,10 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
     // eigenvalue beyond the strip, whose mirror is in the set already, leaves a multiplier
     // without a root, so that the selection does not complete inside the strip.
     let t = 2.0 * PI / omega;
-    if (root - g.s).norm().min((root.conj() - g.s).norm()) * t > PI {
+    if abs(root - g.s).min(abs(root.conj() - g.s)) * t > PI {
         return None;
     }
-    let on_axis = root.im.abs() <= 1e-9 * (1.0 + root.norm());
+    let on_axis = root.im.abs() <= 1e-9 * (1.0 + abs(root));
     let (s, v, before, v_step) = match (real, on_axis) {
         (true, true) => (Complex64::new(root.re, 0.0), v, g.back, true),
         // A real root leaving the axis or a complex one reaching it, while no neighbour is
