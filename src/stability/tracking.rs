@@ -252,19 +252,21 @@ impl<'a> Characteristic<'a> {
         s0: Complex64,
         v0: &DVector<Complex64>,
     ) -> Option<(Complex64, DVector<Complex64>)> {
-        self.refine_to(s0, v0, None, false)
+        self.refine_to(s0, v0.as_slice(), None, false)
+            .map(|(s, v)| (s, DVector::from_vec(v)))
     }
 
     /// [`Self::refine`] from the predicted vector `v0 + ratio·dv` if `shift = (dv, ratio)`
     /// (formed in the workspace), stopping after a step below [`SPECTATOR_STEP`] if
-    /// `spectator`.
+    /// `spectator`. The vector returned has room for its change to be appended
+    /// ([`NullVector`]).
     fn refine_to(
         &self,
         s0: Complex64,
-        v0: &DVector<Complex64>,
-        shift: Option<(&DVector<Complex64>, f64)>,
+        v0: &[Complex64],
+        shift: Option<(&[Complex64], f64)>,
         spectator: bool,
-    ) -> Option<(Complex64, DVector<Complex64>)> {
+    ) -> Option<(Complex64, Vec<Complex64>)> {
         let n = self.order();
         let mut guard = self.work.borrow_mut();
         let NewtonWork { t, newton, .. } = &mut *guard;
@@ -272,7 +274,7 @@ impl<'a> Characteristic<'a> {
         let (pv, rest) = rest.split_at_mut(n);
         let (dtv, rest) = rest.split_at_mut(n);
         let (m, step) = rest.split_at_mut((n + 1) * (n + 1));
-        u.copy_from_slice(v0.as_slice());
+        u.copy_from_slice(v0);
         if let Some((dv, ratio)) = shift {
             for (ur, &d) in u.iter_mut().zip(dv.iter()) {
                 *ur += d * ratio;
@@ -284,7 +286,8 @@ impl<'a> Characteristic<'a> {
         }
         let inv = 1.0 / norm;
         u.iter_mut().for_each(|z| *z *= inv);
-        let mut v = DVector::from_column_slice(u);
+        let mut v = Vec::with_capacity(2 * n);
+        v.extend_from_slice(u);
         let mut s = s0;
         let zero = Complex64::new(0.0, 0.0);
         let w = n + 1;
@@ -294,7 +297,7 @@ impl<'a> Characteristic<'a> {
             for (r, p) in pv.iter_mut().enumerate() {
                 *p = (0..n).map(|c| v[c] * self.dp[(r, c)]).sum();
             }
-            self.eval_into(s, t, Derivative::Applied(v.as_slice(), pv, dtv));
+            self.eval_into(s, t, Derivative::Applied(&v, pv, dtv));
             let mut uv = zero;
             for r in 0..n {
                 let mut tv = zero;
@@ -386,15 +389,11 @@ fn abs(z: Complex64) -> f64 {
 #[derive(Clone, Debug)]
 struct Root {
     s: Complex64,
-    /// The null vector of `T(s)` (`None` for roots found as part of a cluster, where it is
-    /// ill-determined; it is computed when the root is next continued on its own).
-    v: Option<DVector<Complex64>>,
+    /// The null vector of `T(s)` and its change (`None` for roots found as part of a cluster,
+    /// where it is ill-determined; it is computed when the root is next continued on its own).
+    v: Option<NullVector>,
     /// The root at the previous point of the continuation, for the linear predictor.
     before: Option<Complex64>,
-    /// The change of the null vector from the previous point, for the same predictor: Newton's
-    /// method converges on (s, v) together, so a predicted s with the previous v starts it
-    /// with an error of the order of the step.
-    v_step: Option<DVector<Complex64>>,
     /// Refined only as a spectator (to about the square of [`SPECTATOR_STEP`]).
     coarse: bool,
     /// A band-edge root that is its own mirror `conj(s) + iΩ` (a real negative multiplier).
@@ -402,6 +401,32 @@ struct Root {
     /// a root arriving at the edge alone: a pair that splits into two such roots between two
     /// points would otherwise leave one of them out of the set.
     edge: bool,
+}
+
+/// A root's null vector v and, when known, its change Δv from the previous point, in one
+/// allocation (`data = [v, Δv]` or `[v]`, n each). Δv is for the predictor: Newton's method
+/// converges on (s, v) together, so a predicted s with the previous v would start it with an
+/// error of the order of the step.
+#[derive(Clone, Debug)]
+struct NullVector {
+    data: Vec<Complex64>,
+    n: usize,
+}
+
+impl NullVector {
+    /// A vector without its change.
+    fn new(v: Vec<Complex64>) -> Self {
+        let n = v.len();
+        NullVector { data: v, n }
+    }
+
+    fn v(&self) -> &[Complex64] {
+        &self.data[..self.n]
+    }
+
+    fn change(&self) -> Option<&[Complex64]> {
+        (self.data.len() == 2 * self.n).then(|| &self.data[self.n..])
+    }
 }
 
 /// On the band edge: the mirror point `conj(s) + iΩ` is closer than `CLUSTER/T`, so a distinct
@@ -694,9 +719,9 @@ struct Guess<'a> {
     s: Complex64,
     back: Complex64,
     edge: bool,
-    v: Option<&'a DVector<Complex64>>,
+    v: Option<&'a [Complex64]>,
     /// The previous change of v and the ratio of the steps, for the predicted v.
-    v_step: Option<(&'a DVector<Complex64>, f64)>,
+    v_step: Option<(&'a [Complex64], f64)>,
     /// Beyond the selection's reach: refined as a spectator.
     spectator: bool,
 }
@@ -823,7 +848,6 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     s,
                     v: None,
                     before: None,
-                    v_step: None,
                     coarse: false,
                     edge,
                 }));
@@ -833,7 +857,6 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     s,
                     v: None,
                     before: None,
-                    v_step: None,
                     coarse: false,
                     edge: false,
                 }));
@@ -941,7 +964,7 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
         Some(v) => v,
         None => {
             fresh = ch.start_vector(g.s)?;
-            &fresh
+            fresh.as_slice()
         }
     };
     let shift = g.v.and(g.v_step).filter(|&(_, ratio)| ratio != 0.0);
@@ -965,7 +988,11 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
         // close enough for a cluster: not a continuation.
         (true, false) | (false, true) => return None,
         // A pair that crossed the real axis: its upper member is now the conjugate.
-        (false, false) if root.im < 0.0 => (root.conj(), v.map(|z| z.conj()), g.back.conj(), false),
+        (false, false) if root.im < 0.0 => {
+            let mut v = v;
+            v.iter_mut().for_each(|z| *z = z.conj());
+            (root.conj(), v, g.back.conj(), false)
+        }
         (false, false) => (root, v, g.back, true),
     };
     // A root keeps its band-edge role: one arriving at the edge alone may have left a partner
@@ -973,12 +1000,17 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
     if on_edge(s, omega) != g.edge {
         return None;
     }
-    let v_step = g.v.filter(|_| v_step).map(|p| &v - p);
+    let mut v = NullVector::new(v);
+    if let (Some(p), true) = (g.v, v_step) {
+        for k in 0..v.n {
+            let d = v.data[k] - p[k];
+            v.data.push(d);
+        }
+    }
     Some(Root {
         s,
         v: Some(v),
         before: Some(before),
-        v_step,
         coarse: g.spectator,
         edge: g.edge,
     })
@@ -1015,7 +1047,10 @@ pub fn step(
         .iter()
         .map(|r| {
             let mut g = r.s + (r.s - r.before.unwrap_or(r.s)) * ratio;
-            let mut v_step = r.v_step.as_ref().map(|d| (d, ratio));
+            let mut v_step =
+                r.v.as_ref()
+                    .and_then(NullVector::change)
+                    .map(|d| (d, ratio));
             if r.s.im == 0.0 {
                 g.im = 0.0;
             } else if g.im <= 0.0 {
@@ -1026,7 +1061,7 @@ pub fn step(
             Guess {
                 s: g,
                 back: r.s,
-                v: r.v.as_ref(),
+                v: r.v.as_ref().map(NullVector::v),
                 v_step,
                 spectator: r.s.im.abs() > watch && !near_edge(r.s),
                 edge: r.edge,
@@ -1088,7 +1123,7 @@ fn add_mirrors(
             continue;
         }
         let v0 = ch.start_vector(g)?;
-        let (m, v) = ch.refine(g, &v0)?;
+        let (m, v) = ch.refine_to(g, v0.as_slice(), None, false)?;
         // Not z itself, near the mirror point, and not a band-edge root (those come in pairs).
         if (m - z).norm() <= 1e-9 * (1.0 + z.norm())
             || (m - g).norm() * t > MIRROR_TOL
@@ -1099,9 +1134,8 @@ fn add_mirrors(
         }
         roots.push(Root {
             s: m,
-            v: Some(v),
+            v: Some(NullVector::new(v)),
             before: None,
-            v_step: None,
             coarse: false,
             edge: false,
         });
@@ -1114,7 +1148,7 @@ fn add_mirrors(
 fn refine_spectators(ch: &Characteristic, roots: &mut [Root], omega: f64) -> Option<()> {
     let t = 2.0 * PI / omega;
     for r in roots.iter_mut().filter(|r| r.coarse) {
-        let (z, v) = ch.refine(r.s, r.v.as_ref()?)?;
+        let (z, mut v) = ch.refine_to(r.s, r.v.as_ref()?.v(), None, false)?;
         let on_axis = z.im.abs() <= 1e-9 * (1.0 + z.norm());
         if (z - r.s).norm() * t > CLUSTER || on_axis != (r.s.im == 0.0) {
             return None;
@@ -1124,7 +1158,12 @@ fn refine_spectators(ch: &Characteristic, roots: &mut [Root], omega: f64) -> Opt
         } else {
             z
         };
-        r.v = Some(v);
+        // The change from the previous point stays the predictor's.
+        let n = v.len();
+        if let Some(d) = r.v.as_ref().and_then(NullVector::change) {
+            v.extend_from_slice(d);
+        }
+        r.v = Some(NullVector { data: v, n });
         r.coarse = false;
     }
     Some(())
