@@ -872,7 +872,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
 /// the symmetry of its start, so it finds the pair only from a pair, the reals only from reals.
 /// As for any cluster, the roots found must lie where the guesses were (within
 /// `CLUSTER_REACH/T`): the pair iteration can converge to a root far away (seen: a pair at the
-/// axis landing on a root at 2Ω, which another root already continued).
+/// axis landing on a root near 2iΩ, which another root already continued).
 fn self_conjugate(ch: &Characteristic, idx: &[usize], guesses: &[Guess]) -> Option<Vec<Complex64>> {
     let zs: Vec<Complex64> = {
         let mut v: Vec<usize> = idx.to_vec();
