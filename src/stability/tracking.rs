@@ -828,10 +828,7 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                 };
                 let z = solve(start.clone()).or_else(|| other(&start).and_then(solve))?;
                 // The cluster's roots are where its guesses were, not roots found elsewhere.
-                let t = 2.0 * PI / omega;
-                let near_start =
-                    |w: &Complex64| start.iter().any(|g| (g - w).norm() * t <= CLUSTER_REACH);
-                if !z.iter().all(near_start) {
+                if !z.iter().all(|w| near_guesses(*w, &start, omega)) {
                     return None;
                 }
                 // Band-edge roots appear or disappear two at a time, from a root and its mirror
@@ -867,6 +864,16 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
     None
 }
 
+/// Whether a root a cluster yielded lies within `CLUSTER_REACH/T` of one of its guesses or of
+/// their conjugates (for roots and guesses of the upper half plane the conjugates are never
+/// nearer): a cluster's roots are where its guesses were, not roots found elsewhere.
+fn near_guesses(w: Complex64, guesses: &[Complex64], omega: f64) -> bool {
+    let t = 2.0 * PI / omega;
+    guesses
+        .iter()
+        .any(|g| (g - w).norm().min((g.conj() - w).norm()) * t <= CLUSTER_REACH)
+}
+
 /// A cluster on the real axis: one complex root near its conjugate, or two real roots near
 /// each other. Both configurations are tried (the previous one first): the iteration keeps
 /// the symmetry of its start, so it finds the pair only from a pair, the reals only from reals.
@@ -879,11 +886,7 @@ fn self_conjugate(ch: &Characteristic, idx: &[usize], guesses: &[Guess]) -> Opti
         v.dedup();
         v.iter().map(|&i| guesses[i].s).collect()
     };
-    let t = 2.0 * PI / ch.omega;
-    let near_start = |w: &Complex64| {
-        zs.iter()
-            .any(|g| (g - w).norm().min((g.conj() - w).norm()) * t <= CLUSTER_REACH)
-    };
+    let near_start = |w: &Complex64| near_guesses(*w, &zs, ch.omega);
     let as_pair = |c: Complex64, h: f64| -> Option<Vec<Complex64>> {
         let mut z = vec![Complex64::new(c.re, h.abs())];
         (aberth(ch, &mut z, Mode::ConjugatePair)
