@@ -109,6 +109,69 @@ fn eliminate(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bo
     b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
 }
 
+/// Solves `a·x = b` for the `n × n` real column-major matrix `a` (nalgebra's layout) by LU
+/// factorisation with partial pivoting, in place (`a` is overwritten by its factors, `b` by
+/// `x`): the Newton and tangent solves of the continuation (docs/model.md §4), which run for
+/// every corrector iteration and so must not allocate. The same operations in the same order
+/// as nalgebra's `a.lu().solve_mut(b)` (pivot: the first largest |a|; multipliers by the
+/// reciprocal pivot; updates `a − l·u` as `a + (−l)·u`), so the results are identical to the
+/// last bit. `false` when a pivot is zero (singular).
+pub fn lu_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+    assert_eq!(a.len(), n * n);
+    assert_eq!(b.len(), n);
+    for i in 0..n {
+        let col = &a[i * n..(i + 1) * n];
+        let (mut piv, mut best) = (i, col[i].abs());
+        for (r, v) in col.iter().enumerate().skip(i + 1) {
+            if v.abs() > best {
+                (piv, best) = (r, v.abs());
+            }
+        }
+        let diag = col[piv];
+        if diag == 0.0 {
+            continue;
+        }
+        if piv != i {
+            for c in 0..n {
+                a.swap(c * n + i, c * n + piv);
+            }
+            b.swap(i, piv);
+        }
+        let inv = 1.0 / diag;
+        let (left, right) = a.split_at_mut((i + 1) * n);
+        let l = &mut left[i * n + i + 1..];
+        for x in l.iter_mut() {
+            *x *= inv;
+        }
+        for k in 0..n - i - 1 {
+            let column = &mut right[k * n..(k + 1) * n];
+            let u = -column[i];
+            for (x, &y) in column[i + 1..].iter_mut().zip(l.iter()) {
+                *x += u * y;
+            }
+        }
+    }
+    // Forward substitution with the unit lower factor, then back substitution.
+    for i in 0..n.saturating_sub(1) {
+        let c = -b[i];
+        for (x, &y) in b[i + 1..].iter_mut().zip(&a[i * n + i + 1..(i + 1) * n]) {
+            *x += c * y;
+        }
+    }
+    for i in (0..n).rev() {
+        let d = a[i * n + i];
+        if d == 0.0 {
+            return false;
+        }
+        let c = b[i] / d;
+        b[i] = c;
+        for (x, &y) in b[..i].iter_mut().zip(&a[i * n..i * n + i]) {
+            *x += -c * y;
+        }
+    }
+    true
+}
+
 /// Diagonal similarity scaling by powers of two so that rows and columns have comparable norms.
 fn balance(a: &mut [f64], n: usize) {
     const RADIX: f64 = 2.0;
@@ -393,6 +456,41 @@ mod tests {
     fn sorted(mut v: Vec<Complex64>) -> Vec<Complex64> {
         v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
         v
+    }
+
+    /// The real LU solve against nalgebra's `LU`, bit for bit: random matrices (pivoting at
+    /// every step), one with a zero column (singular) and a permutation with exact zeros.
+    #[test]
+    fn lu_solve_is_nalgebras_lu_to_the_bit() {
+        let mut seed = 11u64;
+        for &n in &[1usize, 2, 3, 7, 8, 23, 40] {
+            for trial in 0..6 {
+                let mut m = nalgebra::DMatrix::from_fn(n, n, |_, _| lcg(&mut seed));
+                if trial == 5 && n > 2 {
+                    // A permutation-like matrix: exact zeros below the pivots.
+                    m = nalgebra::DMatrix::from_fn(n, n, |i, j| ((i + 1) % n == j) as u8 as f64);
+                }
+                let b = nalgebra::DVector::from_fn(n, |_, _| lcg(&mut seed));
+                let mut expected = b.clone();
+                let ok = m.clone().lu().solve_mut(&mut expected);
+                let (mut a, mut x) = (m.as_slice().to_vec(), b.as_slice().to_vec());
+                assert_eq!(lu_solve(&mut a, n, &mut x), ok);
+                assert!(ok);
+                let same = x
+                    .iter()
+                    .zip(expected.iter())
+                    .all(|(u, v)| u.to_bits() == v.to_bits());
+                assert!(same, "n = {n}, trial {trial}: {x:?} vs {expected:?}");
+            }
+        }
+        let mut m = nalgebra::DMatrix::from_fn(5, 5, |_, _| lcg(&mut seed));
+        m.column_mut(2).fill(0.0);
+        let (mut a, mut x) = (m.as_slice().to_vec(), vec![1.0; 5]);
+        assert!(!m
+            .clone()
+            .lu()
+            .solve_mut(&mut nalgebra::DVector::from_element(5, 1.0)));
+        assert!(!lu_solve(&mut a, 5, &mut x));
     }
 
     #[test]

@@ -391,6 +391,16 @@ impl Model {
     pub fn forcing(&self, omega: f64, h: usize) -> (Vec<f64>, Vec<f64>) {
         let mut f = vec![0.0; 2 * h + 1];
         let mut df = vec![0.0; 2 * h + 1];
+        self.forcing_into(omega, &mut f, &mut df);
+        (f, df)
+    }
+
+    /// [`Model::forcing`] into the caller's buffers (of length 2h + 1, overwritten), for the
+    /// residual evaluated at every corrector iteration.
+    pub fn forcing_into(&self, omega: f64, f: &mut [f64], df: &mut [f64]) {
+        let h = (f.len() - 1) / 2;
+        f.fill(0.0);
+        df.fill(0.0);
         f[0] = self.fpm;
         let errs = std::iter::once(Harmonic {
             amplitude: self.fe,
@@ -414,7 +424,6 @@ impl Model {
         if h >= 1 {
             f[1] += self.fpv;
         }
-        (f, df)
     }
 
     /// Whether higher harmonics of stiffness or error are present (they need the AFT form).

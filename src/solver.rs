@@ -95,24 +95,58 @@ fn max_norm(v: &DVector<f64>) -> f64 {
     )
 }
 
+/// Buffers of one solve (residual, Jacobian, Newton step, LU factors), kept by a caller that
+/// solves many systems of one size (the continuation's corrector) so that Newton's iterations
+/// do not allocate.
+#[derive(Clone, Debug, Default)]
+pub struct SolveWork {
+    r: DVector<f64>,
+    jac: DMatrix<f64>,
+    dx: DVector<f64>,
+    lu: Vec<f64>,
+}
+
+impl SolveWork {
+    /// Buffers for systems of dimension `n` (resized only when `n` changes).
+    fn sized(&mut self, n: usize) {
+        if self.r.len() != n {
+            *self = SolveWork {
+                r: DVector::zeros(n),
+                jac: DMatrix::zeros(n, n),
+                dx: DVector::zeros(n),
+                lu: vec![0.0; n * n],
+            };
+        }
+    }
+}
+
 /// Solve the square system `F(x) = 0` in place. `f(x, r, jac)` writes F(x) into r and, when asked,
 /// the Jacobian into jac.
-pub fn solve<F>(
+pub fn solve<F>(f: F, x: &mut DVector<f64>, s: &SolverSettings) -> Result<SolveStats, SolveError>
+where
+    F: FnMut(&DVector<f64>, &mut DVector<f64>, Option<&mut DMatrix<f64>>),
+{
+    solve_in(f, x, s, &mut SolveWork::default())
+}
+
+/// [`solve`] with the caller's buffers.
+pub fn solve_in<F>(
     mut f: F,
     x: &mut DVector<f64>,
     s: &SolverSettings,
+    work: &mut SolveWork,
 ) -> Result<SolveStats, SolveError>
 where
     F: FnMut(&DVector<f64>, &mut DVector<f64>, Option<&mut DMatrix<f64>>),
 {
     let n = x.len();
-    let mut r = DVector::zeros(n);
-    let mut jac = DMatrix::zeros(n, n);
+    work.sized(n);
+    let SolveWork { r, jac, dx, lu } = work;
     let method = s.method.name();
-    f(x, &mut r, Some(&mut jac));
+    f(x, r, Some(jac));
     let mut stats = SolveStats {
         iterations: 0,
-        residual: max_norm(&r),
+        residual: max_norm(r),
         jacobians: 1,
     };
     if !stats.residual.is_finite() {
@@ -125,7 +159,6 @@ where
     let diverged = |res: f64| !res.is_finite() || res > 1e8 * r0.max(1.0);
     match s.method {
         Method::Newton => {
-            let mut dx = DVector::zeros(n);
             while stats.residual > s.tol {
                 if stats.iterations >= s.max_iter {
                     return Err(SolveError::NotConverged {
@@ -135,18 +168,19 @@ where
                         tol: s.tol,
                     });
                 }
-                dx.copy_from(&r);
-                if !jac.clone().lu().solve_mut(&mut dx) {
+                dx.copy_from(r);
+                lu.copy_from_slice(jac.as_slice());
+                if !crate::linalg::lu_solve(lu, n, dx.as_mut_slice()) {
                     return Err(SolveError::Singular {
                         method,
                         iterations: stats.iterations,
                     });
                 }
-                *x -= &dx;
+                *x -= &*dx;
                 stats.iterations += 1;
-                f(x, &mut r, Some(&mut jac));
+                f(x, r, Some(jac));
                 stats.jacobians += 1;
-                stats.residual = max_norm(&r);
+                stats.residual = max_norm(r);
                 if diverged(stats.residual) {
                     return Err(SolveError::Diverged {
                         method,
@@ -171,7 +205,7 @@ where
                         tol: s.tol,
                     });
                 }
-                let dx = -(&hinv * &r);
+                let dx = -(&hinv * &*r);
                 *x += &dx;
                 stats.iterations += 1;
                 f(x, &mut r_new, None);
@@ -183,7 +217,7 @@ where
                     });
                 }
                 // Sherman–Morrison update of B⁻¹ for B_new = B + (Δf − B·Δx)·Δxᵀ/(Δxᵀ·Δx).
-                let df = &r_new - &r;
+                let df = &r_new - &*r;
                 let hdf = &hinv * &df;
                 let denom = dx.dot(&hdf);
                 if denom.abs() > 1e-300 {
@@ -191,7 +225,7 @@ where
                     let vt = dx.transpose() * &hinv;
                     hinv += u * vt;
                 }
-                std::mem::swap(&mut r, &mut r_new);
+                std::mem::swap(r, &mut r_new);
             }
         }
     }

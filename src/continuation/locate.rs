@@ -69,11 +69,7 @@ pub fn locate_event<S: Residual>(
     solver: &SolverSettings,
     tol: f64,
 ) -> Option<Point> {
-    let mut ctx = Ctx {
-        sys,
-        solver: *solver,
-        evaluations: 0,
-    };
+    let mut ctx = Ctx::new(sys, solver);
     // b is re-derived from a so that the bracket end lies on the same predictor line.
     let end = ctx.point_along(a, b.s - a.s).ok()?;
     locate(&mut ctx, a, &end, g, tol)

@@ -4,7 +4,7 @@
 
 use super::locate::locate;
 use super::{Branch, ContinuationError, Point, PointKind, Residual, Settings};
-use crate::solver::{solve, SolveError, SolverSettings};
+use crate::solver::{solve_in, SolveError, SolveWork, SolverSettings};
 use nalgebra::{DMatrix, DVector};
 
 /// Work space for one system: evaluation buffers and counters.
@@ -12,99 +12,112 @@ pub(super) struct Ctx<'a, S: Residual> {
     pub(super) sys: &'a mut S,
     pub(super) solver: SolverSettings,
     pub(super) evaluations: usize,
+    work: Work,
 }
 
-/// A corrected point: the solution, the iteration count, and the Jacobian `[R_x | R_p]` at the
-/// solution if the solver's last evaluation computed it.
-type Corrected = (Vec<f64>, usize, Option<DMatrix<f64>>);
+/// The buffers of the corrector and the tangent, sized at the first use and reused by every
+/// step, so that a step allocates only the point it returns.
+#[derive(Default)]
+struct Work {
+    solve: SolveWork,
+    /// The augmented unknown `y = (x, p)` of the corrector, and the predictor.
+    y: DVector<f64>,
+    pred: Vec<f64>,
+    /// One evaluation of `R` and of `[R_x | R_p]`.
+    r: Vec<f64>,
+    jac: DMatrix<f64>,
+    /// The bordered tangent system `[R_x | R_p; refᵀ]` (column-major) and its solution.
+    bordered: Vec<f64>,
+    t: Vec<f64>,
+}
 
-impl<S: Residual> Ctx<'_, S> {
-    /// Full Jacobian `[R_x | R_p]` at y.
-    fn jacobian(&mut self, y: &[f64]) -> DMatrix<f64> {
-        let n = self.sys.dim();
-        let mut r = vec![0.0; n];
-        let mut j = DMatrix::zeros(n, n + 1);
-        self.sys.eval(y, &mut r, Some(&mut j));
-        self.evaluations += 1;
-        j
+impl Work {
+    fn sized(&mut self, n: usize) {
+        if self.r.len() != n {
+            *self = Work {
+                solve: SolveWork::default(),
+                y: DVector::zeros(n + 1),
+                pred: vec![0.0; n + 1],
+                r: vec![0.0; n],
+                jac: DMatrix::zeros(n, n + 1),
+                bordered: vec![0.0; (n + 1) * (n + 1)],
+                t: vec![0.0; n + 1],
+            };
+        }
+    }
+}
+
+impl<'a, S: Residual> Ctx<'a, S> {
+    pub(super) fn new(sys: &'a mut S, solver: &SolverSettings) -> Self {
+        let mut work = Work::default();
+        work.sized(sys.dim());
+        Ctx {
+            sys,
+            solver: *solver,
+            evaluations: 0,
+            work,
+        }
     }
 
     /// Unit tangent at y, oriented so that its dot product with `reference` is positive.
     fn tangent(&mut self, y: &[f64], reference: &[f64]) -> Option<Vec<f64>> {
-        let j = self.jacobian(y);
-        Self::tangent_of(&j, reference)
+        let w = &mut self.work;
+        self.sys.eval(y, &mut w.r, Some(&mut w.jac));
+        self.evaluations += 1;
+        w.tangent_of_jac(reference)
     }
 
-    /// Unit tangent for the Jacobian `[R_x | R_p]` of a point.
-    fn tangent_of(j: &DMatrix<f64>, reference: &[f64]) -> Option<Vec<f64>> {
-        let n = j.nrows();
-        let mut a = DMatrix::zeros(n + 1, n + 1);
-        a.view_mut((0, 0), (n, n + 1)).copy_from(j);
-        for (c, v) in reference.iter().enumerate() {
-            a[(n, c)] = *v;
-        }
-        let mut rhs = DVector::zeros(n + 1);
-        rhs[n] = 1.0;
-        let t = a.lu().solve(&rhs)?;
-        let norm = t.norm();
-        if !norm.is_finite() || norm == 0.0 {
-            return None;
-        }
-        Some(t.iter().map(|v| v / norm).collect())
-    }
-
-    /// Correct `pred` onto the branch within the hyperplane `normalᵀ·(y − pred) = 0`; with the
-    /// solution and the iteration count, the Jacobian `[R_x | R_p]` at the solution when the
-    /// solver's last evaluation computed it (Newton's method always ends with one).
-    fn correct(&mut self, pred: &[f64], normal: &[f64]) -> Result<Corrected, SolveError> {
+    /// Correct `pred` onto the branch within the hyperplane `normalᵀ·(y − pred) = 0`: the
+    /// solution (in the work space's `y`) and the iteration count, and whether the work
+    /// space's Jacobian `[R_x | R_p]` is that at the solution (the solver's last evaluation
+    /// computed it; Newton's method always ends with one).
+    fn correct(&mut self, normal: &[f64]) -> Result<(usize, bool), SolveError> {
         let n = self.sys.dim();
-        let mut y = DVector::from_column_slice(pred);
-        let mut rbuf = vec![0.0; n];
-        let mut jbuf = DMatrix::zeros(n, n + 1);
+        let w = &mut self.work;
+        w.y.as_mut_slice().copy_from_slice(&w.pred);
+        let (pred, rbuf, jbuf) = (&w.pred, &mut w.r, &mut w.jac);
         let sys = &mut *self.sys;
         let mut evals = 0;
         let mut last_with_jacobian = false;
-        let stats = solve(
+        let stats = solve_in(
             |y: &DVector<f64>, r: &mut DVector<f64>, jac: Option<&mut DMatrix<f64>>| {
                 evals += 1;
                 let want = jac.is_some();
                 last_with_jacobian = want;
                 sys.eval(
                     y.as_slice(),
-                    &mut rbuf,
-                    if want { Some(&mut jbuf) } else { None },
+                    rbuf,
+                    if want { Some(&mut *jbuf) } else { None },
                 );
-                r.as_mut_slice()[..n].copy_from_slice(&rbuf);
+                r.as_mut_slice()[..n].copy_from_slice(rbuf);
                 r[n] = (0..=n).map(|i| normal[i] * (y[i] - pred[i])).sum();
                 if let Some(j) = jac {
-                    j.view_mut((0, 0), (n, n + 1)).copy_from(&jbuf);
+                    j.view_mut((0, 0), (n, n + 1)).copy_from(&*jbuf);
                     for (c, v) in normal.iter().enumerate() {
                         j[(n, c)] = *v;
                     }
                 }
             },
-            &mut y,
+            &mut w.y,
             &self.solver,
+            &mut w.solve,
         );
         self.evaluations += evals;
-        let stats = stats?;
-        let jac = last_with_jacobian.then_some(jbuf);
-        Ok((y.iter().copied().collect(), stats.iterations, jac))
+        Ok((stats?.iterations, last_with_jacobian))
     }
 
     /// A point at arc length `ds` from `from` along its tangent (used for event location).
     pub(super) fn point_along(&mut self, from: &Point, ds: f64) -> Result<Point, SolveError> {
-        let pred: Vec<f64> = from
-            .y
-            .iter()
-            .zip(&from.tangent)
-            .map(|(y, t)| y + ds * t)
-            .collect();
-        let (y, it, jac) = self.correct(&pred, &from.tangent)?;
+        for ((p, y), t) in self.work.pred.iter_mut().zip(&from.y).zip(&from.tangent) {
+            *p = y + ds * t;
+        }
+        let (it, at_solution) = self.correct(&from.tangent)?;
+        let y: Vec<f64> = self.work.y.iter().copied().collect();
         // The tangent from the corrector's last Jacobian, at the solution already.
-        let tangent = match jac {
-            Some(j) => Self::tangent_of(&j, &from.tangent),
-            None => self.tangent(&y, &from.tangent),
+        let tangent = if at_solution {
+            self.work.tangent_of_jac(&from.tangent)
+        } else {
+            self.tangent(&y, &from.tangent)
         }
         .ok_or(SolveError::Singular {
             method: "tangent",
@@ -117,6 +130,30 @@ impl<S: Residual> Ctx<'_, S> {
             iterations: it,
             kind: PointKind::Event,
         })
+    }
+}
+
+impl Work {
+    /// Unit tangent for the Jacobian `[R_x | R_p]` in `jac`: the solution of the bordered
+    /// system `[R_x | R_p; referenceᵀ]·t = e_{n+1}`, normalised.
+    fn tangent_of_jac(&mut self, reference: &[f64]) -> Option<Vec<f64>> {
+        let n = self.jac.nrows();
+        let m = n + 1;
+        for c in 0..m {
+            let column = &mut self.bordered[c * m..(c + 1) * m];
+            column[..n].copy_from_slice(&self.jac.as_slice()[c * n..(c + 1) * n]);
+            column[n] = reference[c];
+        }
+        self.t.fill(0.0);
+        self.t[n] = 1.0;
+        if !crate::linalg::lu_solve(&mut self.bordered, m, &mut self.t) {
+            return None;
+        }
+        let norm = nalgebra::DVectorView::from_slice(&self.t, m).norm();
+        if !norm.is_finite() || norm == 0.0 {
+            return None;
+        }
+        Some(self.t.iter().map(|v| v / norm).collect())
     }
 }
 
@@ -167,11 +204,7 @@ impl<'a, S: Residual> Tracer<'a, S> {
         range: (f64, f64),
     ) -> Self {
         Tracer {
-            ctx: Ctx {
-                sys,
-                solver: *solver,
-                evaluations: 0,
-            },
+            ctx: Ctx::new(sys, solver),
             settings: *settings,
             range,
             focus: None,

@@ -241,6 +241,9 @@ pub struct Hbm {
     h: usize,
     p: Vec<f64>,
     dp: DMatrix<f64>,
+    /// The forcing's coefficients and their Ω-derivatives (buffers of [`Hbm::residual`]).
+    f: Vec<f64>,
+    df: Vec<f64>,
 }
 
 impl Hbm {
@@ -256,6 +259,8 @@ impl Hbm {
             h,
             p: vec![0.0; n],
             dp: DMatrix::zeros(n, n),
+            f: vec![0.0; n],
+            df: vec![0.0; n],
         }
     }
 
@@ -300,7 +305,8 @@ impl Hbm {
             &mut self.p,
             if want_jac { Some(&mut self.dp) } else { None },
         );
-        let (f, df) = self.model.forcing(omega, self.h);
+        self.model.forcing_into(omega, &mut self.f, &mut self.df);
+        let (f, df) = (&self.f, &self.df);
         let mut jac = jac;
         if let Some(j) = jac.as_deref_mut() {
             j.fill(0.0);
@@ -309,7 +315,7 @@ impl Hbm {
             let (a, b, da, db) = self.structure.condensed(k as f64 * omega);
             let lk = basis::complex(lam, k);
             let pk = basis::complex(&self.p, k);
-            let fk = basis::complex(&f, k);
+            let fk = basis::complex(f, k);
             basis::set_complex(r, k, a * lk + b * pk - fk);
             if let Some(j) = jac.as_deref_mut() {
                 add_complex(j, 0, 0, k, a);
@@ -326,7 +332,7 @@ impl Hbm {
                     }
                 }
                 let kf = k as f64;
-                let dfk = basis::complex(&df, k);
+                let dfk = basis::complex(df, k);
                 let dr = (da * lk + db * pk) * kf - dfk;
                 if k == 0 {
                     j[(0, n)] = dr.re;
