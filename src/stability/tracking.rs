@@ -103,6 +103,39 @@ const WHOLE_MAX: usize = 24;
 /// continue (the same 554 of 580 points) and its preparation made the sweep ≈ 15 % slower.
 const WHOLE_FALLBACK_MAX: usize = 48;
 
+/// Buffers lent by this thread to one user at a time: taken at its start and given back at
+/// its end, so that the per-point loops of a map (a few hundred thousand continued steps)
+/// reuse them instead of allocating; a nested user finds none and makes its own. A lent
+/// buffer is overwritten before it is read, so reuse cannot change a result.
+struct Spare<T: 'static>(&'static std::thread::LocalKey<std::cell::Cell<Option<T>>>);
+
+impl<T: Default> Spare<T> {
+    fn take(&self) -> T {
+        self.0.with(|c| c.take()).unwrap_or_default()
+    }
+    fn give_back(&self, t: T) {
+        self.0.with(|c| c.set(Some(t)));
+    }
+}
+
+thread_local! {
+    static NEWTON_WORK: std::cell::Cell<Option<NewtonWork>> = const { std::cell::Cell::new(None) };
+    static CLUSTER_WORK: std::cell::Cell<Option<ClusterWork>> = const { std::cell::Cell::new(None) };
+}
+const NEWTON: Spare<NewtonWork> = Spare(&NEWTON_WORK);
+const CLUSTERS: Spare<ClusterWork> = Spare(&CLUSTER_WORK);
+
+/// The bookkeeping of [`solve_roots`]: the guesses with the conjugates of the complex ones
+/// (guess index, conjugate?, value), their cluster labels, the members of one cluster, and
+/// which points are done.
+#[derive(Default)]
+struct ClusterWork {
+    pts: Vec<(usize, bool, Complex64)>,
+    label: Vec<usize>,
+    members: Vec<usize>,
+    done: Vec<bool>,
+}
+
 /// How [`Characteristic::eval_into`] returns `dT/ds`.
 enum Derivative<'a> {
     Matrix(&'a mut DMatrix<Complex64>),
@@ -115,6 +148,7 @@ enum Derivative<'a> {
 /// The buffers of [`Characteristic::refine`] and [`Characteristic::log_derivative`], reused by
 /// every root of a step (they run a few million times per map and must not allocate per
 /// iteration).
+#[derive(Default)]
 struct NewtonWork {
     t: DMatrix<Complex64>,
     /// In one allocation: the normalisation u, `∂P/∂λ·v`, `dT/ds·v` (n each), the bordered
@@ -127,7 +161,12 @@ struct NewtonWork {
 }
 
 impl NewtonWork {
-    fn new(n: usize) -> Self {
+    /// This thread's spare buffers if they have order `n`, else new ones.
+    fn lent(n: usize) -> Self {
+        let w = NEWTON.take();
+        if w.t.nrows() == n {
+            return w;
+        }
         let zero = Complex64::new(0.0, 0.0);
         NewtonWork {
             t: DMatrix::zeros(n, n),
@@ -154,7 +193,7 @@ impl<'a> Characteristic<'a> {
             structure,
             omega,
             dp,
-            work: std::cell::RefCell::new(NewtonWork::new(dp.nrows())),
+            work: std::cell::RefCell::new(NewtonWork::lent(dp.nrows())),
         }
     }
 
@@ -522,6 +561,12 @@ fn mirror_from(omega: f64, st: &StabilitySettings) -> f64 {
     (0.5 - 1.5 * st.edge_tol) * omega
 }
 
+impl Drop for Characteristic<'_> {
+    fn drop(&mut self) {
+        NEWTON.give_back(std::mem::take(self.work.get_mut()));
+    }
+}
+
 /// Roots above this are dropped (their mirrors stand for them).
 fn drop_above(omega: f64, st: &StabilitySettings) -> f64 {
     (0.5 + 1.5 * st.edge_tol) * omega
@@ -734,17 +779,37 @@ struct Guess<'a> {
 /// `None` when a root is not found. About 130 lines: the cluster grouping, the Aberth solve and
 /// the one-by-one refinement share the guess bookkeeping.
 fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec<Root>> {
+    let mut work = CLUSTERS.take();
+    let roots = solve_roots_in(&mut work, ch, guesses, omega);
+    CLUSTERS.give_back(work);
+    roots
+}
+
+/// [`solve_roots`] with this thread's bookkeeping buffers.
+fn solve_roots_in(
+    work: &mut ClusterWork,
+    ch: &Characteristic,
+    guesses: &[Guess],
+    omega: f64,
+) -> Option<Vec<Root>> {
     let t = 2.0 * PI / omega;
+    let ClusterWork {
+        pts,
+        label,
+        members,
+        done,
+    } = work;
     // The guesses and the conjugates of the complex ones, labelled by cluster.
-    let mut pts: Vec<(usize, bool, Complex64)> = Vec::with_capacity(2 * guesses.len());
+    pts.clear();
     for (i, g) in guesses.iter().enumerate() {
         pts.push((i, false, g.s));
         if g.s.im != 0.0 {
             pts.push((i, true, g.s.conj()));
         }
     }
-    let mut label: Vec<usize> = (0..pts.len()).collect();
-    let merge = |label: &mut Vec<usize>, a: usize, b: usize| {
+    label.clear();
+    label.extend(0..pts.len());
+    let merge = |label: &mut [usize], a: usize, b: usize| {
         let (lo, hi) = (label[a].min(label[b]), label[a].max(label[b]));
         label.iter_mut().filter(|l| **l == hi).for_each(|l| *l = lo);
     };
@@ -753,17 +818,17 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
         for b in a + 1..pts.len() {
             // Squared distances: this runs over all pairs at every step.
             if (pts[a].2 - pts[b].2).norm_sqr() * t * t < CLUSTER * CLUSTER {
-                merge(&mut label, a, b);
+                merge(label, a, b);
             }
         }
     }
     // A root that Newton's method does not find on its own is usually at a coalescence that the
     // step jumped into (a pair that split into two reals, or the reverse): it is solved again
     // together with its nearest neighbour, a few times at most.
-    let mut members = Vec::with_capacity(pts.len());
     'attempt: for _ in 0..4 {
         let mut roots = Vec::with_capacity(guesses.len() + 1);
-        let mut done = vec![false; pts.len()];
+        done.clear();
+        done.resize(pts.len(), false);
         for k in 0..pts.len() {
             if done[k] {
                 continue;
@@ -785,13 +850,13 @@ fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec
                     let d = |j: usize| (pts[j].2 - pts[k].2).norm();
                     d(x).total_cmp(&d(y))
                 })?;
-                merge(&mut label, k, near);
+                merge(label, k, near);
                 // Keep the conjugate images together too, so that they stay a mirror cluster.
                 let image = |i: usize, c: bool| pts.iter().position(|q| q.0 == i && q.1 == c);
                 if let (Some(a), Some(b)) =
                     (image(pts[k].0, true), image(pts[near].0, !pts[near].1))
                 {
-                    merge(&mut label, a, b);
+                    merge(label, a, b);
                 }
                 continue 'attempt;
             }
