@@ -218,3 +218,36 @@ fn continued_exponents_equal_the_dense_ones_aft5_and_df() {
     let continued = compare_with_dense(Form::Df);
     assert!(continued * 10 >= n * 7, "{continued} of {n}");
 }
+
+/// The analysis streamed while the branch is traced (runs analysed chunk by chunk as points
+/// arrive, events located as their segments are analysed) gives the same response, to the
+/// last bit, as tracing first and analysing after: for run lengths shorter than a chunk,
+/// longer than the branch and in between, in both forms, and with an analysis window.
+#[test]
+fn streamed_analysis_equals_the_analysis_after_the_trace() {
+    let p = common::paper();
+    let cases: [(Form, usize, Option<(f64, f64)>); 5] = [
+        (Form::Df, StabilitySettings::default().anchor_every, None),
+        (Form::Df, 7, None),
+        (Form::Df, 1000, None),
+        (Form::Df, 40, Some((0.6, 1.1))),
+        (aft(5), StabilitySettings::default().anchor_every, None),
+    ];
+    for (form, anchor_every, window) in cases {
+        let mut cfg = p.sweep.clone();
+        cfg.form = form;
+        cfg.stability.anchor_every = anchor_every;
+        cfg.window = window;
+        cfg.parallel = true;
+        let streamed = sweep(&p.model, &cfg).unwrap();
+        cfg.parallel = false;
+        let after = sweep(&p.model, &cfg).unwrap();
+        assert!(streamed.points.len() > 200);
+        // Debug prints every float exactly (shortest round trip), so equal text is equal bits.
+        assert_eq!(
+            format!("{streamed:?}"),
+            format!("{after:?}"),
+            "{form:?}, anchor_every = {anchor_every}, window {window:?}"
+        );
+    }
+}

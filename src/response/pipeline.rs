@@ -100,45 +100,74 @@ fn analyse_run(
     piece: Piece<'_>,
     cfg: &SweepConfig,
 ) -> Result<AnalysedRun, StabilityError> {
-    let st = &cfg.stability;
-    let pts = piece.pts;
-    let mut run = AnalysedRun {
-        points: Vec::with_capacity(pts.len()),
-        tracks: Vec::with_capacity(pts.len()),
-        continued: 0,
-        last_continued: false,
-        lookahead: None,
-        end_dense: None,
-    };
-    for (j, p) in pts.iter().enumerate() {
-        let before = if j == 0 { piece.prev } else { pts.get(j - 1) };
-        let after = pts.get(j + 1).or(piece.next);
-        if !in_window(cfg.window, before, p, after) {
-            let stability = Stability::not_analysed();
-            run.points.push(point_of(sys, p, stability.clone(), false));
-            run.tracks.push(Track::detached(stability, p.s));
-            run.last_continued = false;
-            continue;
-        }
-        let (t, cont) = stability_near(sys, p, st, run.tracks.last())?;
-        run.continued += cont as usize;
-        run.last_continued = cont;
-        run.points.push(point_of(sys, p, t.stability.clone(), true));
-        run.tracks.push(t);
-    }
-    // The check of the run's end: its exponents continued to the next run's anchor (when
-    // that anchor is analysed for certain), else the dense computation at its last point.
-    let last = pts.last();
-    let next = piece
-        .next
-        .filter(|q| last.is_some_and(|l| in_window(cfg.window, Some(l), q, None)));
-    if let (true, Some(q), Some(t)) = (run.last_continued, next, run.tracks.last()) {
-        run.lookahead = continued(sys, t, q, st).map(|t| t.stability);
-    }
-    if let (true, None, Some(p)) = (run.last_continued, &run.lookahead, last) {
-        run.end_dense = Some(dense(sys, p, st)?);
-    }
+    let mut run = AnalysedRun::with_capacity(piece.pts.len());
+    run.extend(sys, &piece, cfg)?;
+    run.close(sys, piece.pts.last(), piece.next, cfg)?;
     Ok(run)
+}
+
+impl AnalysedRun {
+    fn with_capacity(n: usize) -> Self {
+        AnalysedRun {
+            points: Vec::with_capacity(n),
+            tracks: Vec::with_capacity(n),
+            continued: 0,
+            last_continued: false,
+            lookahead: None,
+            end_dense: None,
+        }
+    }
+
+    /// Analyse the points of `piece`, which continue this run (its first point is the run's
+    /// first, or follows the run's last).
+    fn extend(
+        &mut self,
+        sys: &mut Hbm,
+        piece: &Piece<'_>,
+        cfg: &SweepConfig,
+    ) -> Result<(), StabilityError> {
+        let st = &cfg.stability;
+        let pts = piece.pts;
+        for (j, p) in pts.iter().enumerate() {
+            let before = if j == 0 { piece.prev } else { pts.get(j - 1) };
+            let after = pts.get(j + 1).or(piece.next);
+            if !in_window(cfg.window, before, p, after) {
+                let stability = Stability::not_analysed();
+                self.points.push(point_of(sys, p, stability.clone(), false));
+                self.tracks.push(Track::detached(stability, p.s));
+                self.last_continued = false;
+                continue;
+            }
+            let (t, cont) = stability_near(sys, p, st, self.tracks.last())?;
+            self.continued += cont as usize;
+            self.last_continued = cont;
+            self.points
+                .push(point_of(sys, p, t.stability.clone(), true));
+            self.tracks.push(t);
+        }
+        Ok(())
+    }
+
+    /// The check of the run's end (`last`: its last point, `next`: the branch point after
+    /// it): its exponents continued to the next run's anchor (when that anchor is analysed for
+    /// certain), else the dense computation at its last point.
+    fn close(
+        &mut self,
+        sys: &mut Hbm,
+        last: Option<&Point>,
+        next: Option<&Point>,
+        cfg: &SweepConfig,
+    ) -> Result<(), StabilityError> {
+        let st = &cfg.stability;
+        let next = next.filter(|q| last.is_some_and(|l| in_window(cfg.window, Some(l), q, None)));
+        if let (true, Some(q), Some(t)) = (self.last_continued, next, self.tracks.last()) {
+            self.lookahead = continued(sys, t, q, st).map(|t| t.stability);
+        }
+        if let (true, None, Some(p)) = (self.last_continued, &self.lookahead, last) {
+            self.end_dense = Some(dense(sys, p, st)?);
+        }
+        Ok(())
+    }
 }
 
 /// The same exponents (to 1e-7, relative) and verdict.
@@ -217,10 +246,137 @@ fn run_length(st: &StabilitySettings) -> usize {
     }
 }
 
-/// Trace the branch through `x` at Ω = `omega` and analyse it while it is traced: each run of
-/// [`run_length`] points (and the next point, for the check of its end) goes to a worker as
-/// soon as the continuation has produced it, so the analysis overlaps the continuation. The
-/// same runs as [`analyse_branch`], so the same result.
+/// Points per chunk of a run analysed while the branch is traced. A run's chunks are
+/// analysed in order, each as soon as its points (and the one after them) exist, so that the
+/// analysis keeps pace with the continuation instead of waiting for a run's last point (the
+/// last run would otherwise start only when the trace ends).
+const CHUNK: usize = 16;
+
+/// One run of the streamed analysis.
+struct Slot {
+    /// The run so far with its system copy; `None` while a chunk of it is analysed.
+    work: Option<(AnalysedRun, Hbm)>,
+    /// Points of the run analysed or being analysed.
+    taken: usize,
+}
+
+/// What the continuation and the analysis tasks share while the branch is traced.
+#[derive(Default)]
+struct Live {
+    pts: Vec<Point>,
+    traced: bool,
+    slots: Vec<Slot>,
+}
+
+/// The fixed inputs of the streamed analysis and its results.
+struct Stream<'a> {
+    cfg: &'a SweepConfig,
+    template: Hbm,
+    k: usize,
+    live: std::sync::Mutex<Live>,
+    done: std::sync::Mutex<Vec<(usize, Result<AnalysedRun, StabilityError>)>>,
+    located: std::sync::Mutex<Vec<(usize, Result<SegmentEvents, StabilityError>)>>,
+}
+
+impl<'a> Stream<'a> {
+    /// Start the analysis of every chunk that is ready and whose run is idle.
+    fn pump<'s>(&'s self, sc: &rayon::Scope<'s>) {
+        let Ok(mut live) = self.live.lock() else {
+            return;
+        };
+        let live = &mut *live;
+        while live.slots.len() * self.k < live.pts.len() {
+            let sys = self.template.clone();
+            let run = AnalysedRun::with_capacity(self.k);
+            live.slots.push(Slot {
+                work: Some((run, sys)),
+                taken: 0,
+            });
+        }
+        for (r, slot) in live.slots.iter_mut().enumerate() {
+            let start = r * self.k;
+            let a = start + slot.taken;
+            let run_end = (start + self.k).min(if live.traced {
+                live.pts.len()
+            } else {
+                usize::MAX
+            });
+            let b = (a + CHUNK).min(run_end);
+            // Ready: the chunk's points and the one after them exist (or the branch ended).
+            let ready = a < b && (b < live.pts.len() || (live.traced && b <= live.pts.len()));
+            if !ready || slot.work.is_none() {
+                continue;
+            }
+            let Some((run, sys)) = slot.work.take() else {
+                continue;
+            };
+            slot.taken = b - start;
+            let prev = a.checked_sub(1).map(|j| live.pts[j].clone());
+            let chunk = live.pts[a..b].to_vec();
+            let next = live.pts.get(b).cloned();
+            let last_chunk = b == run_end;
+            sc.spawn(move |sc| {
+                self.analyse_chunk(sc, r, run, sys, (prev, chunk, next), last_chunk)
+            });
+        }
+    }
+
+    /// Analyse one chunk of run `r`; the run's last chunk also checks its end and hands the
+    /// run over. Each segment holding events becomes a task of its own (locating a stability
+    /// change takes many solutions).
+    fn analyse_chunk<'s>(
+        &'s self,
+        sc: &rayon::Scope<'s>,
+        r: usize,
+        mut run: AnalysedRun,
+        mut sys: Hbm,
+        (prev, chunk, next): (Option<Point>, Vec<Point>, Option<Point>),
+        last_chunk: bool,
+    ) {
+        let start = r * self.k;
+        let before = run.points.len();
+        let piece = Piece {
+            prev: prev.as_ref(),
+            pts: &chunk,
+            next: next.as_ref(),
+        };
+        let mut result = run.extend(&mut sys, &piece, self.cfg);
+        if result.is_ok() {
+            for j in before.max(1)..run.points.len() {
+                let (a, b) = (&run.points[j - 1], &run.points[j]);
+                if events_to_locate(a, b, sys.model().b).is_empty() {
+                    continue;
+                }
+                let (a, b, t) = (a.clone(), b.clone(), run.tracks[j - 1].clone());
+                let mut s = self.template.clone();
+                sc.spawn(move |_| {
+                    let e = events_between(&mut s, &a, &b, &t, self.cfg);
+                    if let Ok(mut d) = self.located.lock() {
+                        d.push((start + j - 1, e));
+                    }
+                });
+            }
+            if last_chunk {
+                result = run.close(&mut sys, chunk.last(), next.as_ref(), self.cfg);
+            }
+        }
+        if last_chunk || result.is_err() {
+            if let Ok(mut d) = self.done.lock() {
+                d.push((start, result.map(|()| run)));
+            }
+            return;
+        }
+        if let Ok(mut live) = self.live.lock() {
+            live.slots[r].work = Some((run, sys));
+        }
+        self.pump(sc);
+    }
+}
+
+/// Trace the branch through `x` at Ω = `omega` and analyse it while it is traced: the runs of
+/// [`run_length`] points are analysed chunk by chunk as the continuation produces them
+/// ([`CHUNK`]), so the analysis overlaps the continuation. The same runs, each analysed in the
+/// same order, as [`analyse_branch`], so the same result.
 pub(super) fn trace_and_analyse(
     sys: &mut Hbm,
     x: &[f64],
@@ -228,75 +384,38 @@ pub(super) fn trace_and_analyse(
     direction: f64,
     cfg: &SweepConfig,
 ) -> Result<FrequencyResponse, SweepError> {
-    let st = cfg.stability;
-    let k = run_length(&st);
-    let template = sys.clone();
-    let done: std::sync::Mutex<Vec<(usize, Result<AnalysedRun, StabilityError>)>> =
-        Default::default();
-    let located: std::sync::Mutex<Vec<(usize, Result<SegmentEvents, StabilityError>)>> =
-        Default::default();
+    let stream = Stream {
+        cfg,
+        template: sys.clone(),
+        k: run_length(&cfg.stability),
+        live: Default::default(),
+        done: Default::default(),
+        located: Default::default(),
+    };
     let traced = rayon::scope(|sc| {
-        let mut pts: Vec<Point> = Vec::new();
-        let mut next = 0;
-        let spawn = |i: usize, prev: Option<Point>, run: Vec<Point>, last: Option<Point>| {
-            let mut s = template.clone();
-            let (done, located, template) = (&done, &located, &template);
-            sc.spawn(move |sc| {
-                let piece = Piece {
-                    prev: prev.as_ref(),
-                    pts: &run,
-                    next: last.as_ref(),
-                };
-                let r = analyse_run(&mut s, piece, cfg);
-                // The run's segments that hold events, each a task of its own (locating a
-                // stability change takes many solutions).
-                if let Ok(run) = &r {
-                    for j in 1..run.points.len() {
-                        let (a, b) = (&run.points[j - 1], &run.points[j]);
-                        if events_to_locate(a, b, s.model().b).is_empty() {
-                            continue;
-                        }
-                        let (a, b, t) = (a.clone(), b.clone(), run.tracks[j - 1].clone());
-                        let mut s = template.clone();
-                        sc.spawn(move |_| {
-                            let e = events_between(&mut s, &a, &b, &t, cfg);
-                            if let Ok(mut d) = located.lock() {
-                                d.push((i + j - 1, e));
-                            }
-                        });
-                    }
-                }
-                if let Ok(mut d) = done.lock() {
-                    d.push((i, r));
-                }
-            });
-        };
+        let stream = &stream;
         let branch = trace_from(sys, x, omega, direction, cfg, |p| {
-            pts.push(p.clone());
-            if pts.len() > next + k {
-                let prev = next.checked_sub(1).map(|j| pts[j].clone());
-                spawn(next, prev, pts[next..next + k].to_vec(), Some(p.clone()));
-                next += k;
+            if let Ok(mut live) = stream.live.lock() {
+                live.pts.push(p.clone());
             }
+            stream.pump(sc);
         });
         if branch.is_ok() {
-            while next < pts.len() {
-                let end = (next + k).min(pts.len());
-                let prev = next.checked_sub(1).map(|j| pts[j].clone());
-                spawn(next, prev, pts[next..end].to_vec(), pts.get(end).cloned());
-                next = end;
+            if let Ok(mut live) = stream.live.lock() {
+                live.traced = true;
             }
+            stream.pump(sc);
         }
         branch
     });
     let branch = traced?;
-    let mut done = done.into_inner().unwrap_or_default();
+    let mut done = stream.done.into_inner().unwrap_or_default();
     done.sort_by_key(|(i, _)| *i);
     let runs = done
         .into_iter()
         .map(|(_, r)| r)
         .collect::<Result<Vec<AnalysedRun>, _>>()?;
-    let mut events = located.into_inner().unwrap_or_default();
+    let mut events = stream.located.into_inner().unwrap_or_default();
     events.sort_by_key(|(k, _)| *k);
     finish_branch(sys, &branch, runs, events, cfg)
 }
