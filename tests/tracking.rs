@@ -226,11 +226,12 @@ fn continued_exponents_equal_the_dense_ones_aft5_and_df() {
 #[test]
 fn streamed_analysis_equals_the_analysis_after_the_trace() {
     let p = common::paper();
-    let cases: [(Form, usize, Option<(f64, f64)>); 5] = [
+    let window = Some((0.6, 1.1));
+    let cases = [
         (Form::Df, StabilitySettings::default().anchor_every, None),
         (Form::Df, 7, None),
         (Form::Df, 1000, None),
-        (Form::Df, 40, Some((0.6, 1.1))),
+        (Form::Df, 40, window),
         (aft(5), StabilitySettings::default().anchor_every, None),
     ];
     for (form, anchor_every, window) in cases {
