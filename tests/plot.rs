@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use gearopt::plot::{
     map_colours, map_plot, map_png, map_svg, stability_runs, sweep_plot, sweep_png, FoldPoint,
-    ImpactRegion, MapPlot, MarkedPoint, PlotError, StabilityRun, SweepPlot, SweepPoint,
+    GridLabels, ImpactRegion, MapPlot, MarkedPoint, PlotError, StabilityRun, SweepPlot, SweepPoint,
     DEFAULT_SWEEP_X_LABEL, DEFAULT_SWEEP_Y_LABEL, SAFE_STATE_COLOUR,
 };
 use image::RgbImage;
@@ -338,7 +338,10 @@ fn map_of(nx: usize, ny: usize, f: impl Fn(f64, f64) -> &'static str) -> MapPlot
     MapPlot::new("Map, fe = 0.2, b = 1", "Ω", "fpm", x, y, labels)
 }
 
-fn colour_of(labels: &[String], label: &str) -> [u8; 3] {
+fn colour_of<'a, S: AsRef<str> + ?Sized + 'a>(
+    labels: impl IntoIterator<Item = &'a S>,
+    label: &str,
+) -> [u8; 3] {
     map_colours(labels)
         .into_iter()
         .find(|(l, _)| l == label)
@@ -521,6 +524,18 @@ fn map_colours_are_fixed_and_distinct() {
 }
 
 #[test]
+fn grid_labels_keep_every_point_and_each_label_once() {
+    let input = ["1/0", "1/0", "2/0-1", "1/0", "?", "2/0-1", "?", "?"];
+    let g: GridLabels = input.iter().collect::<Vec<_>>().into_iter().collect();
+    assert_eq!(g.len(), input.len());
+    assert!(g.iter().eq(input.iter().copied()));
+    assert_eq!(g.names(), ["1/0", "2/0-1", "?"]);
+    assert_eq!(g.ids(), [0, 0, 1, 0, 2, 1, 2, 2]);
+    assert_eq!(g.get(4), Some("?"));
+    assert_eq!(g.get(8), None);
+}
+
+#[test]
 fn map_rendering_is_deterministic() {
     let m = map_of(30, 20, |x, y| if x + y < 1.0 { "1/0" } else { "1/1" });
     let a = map_plot(&m, 600, 400).expect("renders");
@@ -567,12 +582,24 @@ fn map_rejects_bad_input() {
         Err(PlotError::Empty { .. })
     ));
 
+    // A blank label is named by its first point in grid order.
     let mut m = good.clone();
-    m.labels[5] = String::new();
-    assert!(matches!(
-        map_plot(&m, 800, 600),
-        Err(PlotError::Invalid { .. })
-    ));
+    assert!(m.labels.set(5, ""));
+    assert!(m.labels.set(3, " "));
+    assert!(m.labels.set(2, ""));
+    match map_plot(&m, 800, 600) {
+        Err(PlotError::Invalid { what, .. }) => assert_eq!(what, "labels[2]"),
+        other => panic!("expected Invalid, got {other:?}"),
+    }
+    // A replaced label no point uses any more is not checked, nor in the legend.
+    let mut m = good.clone();
+    assert!(m.labels.set(79, ""));
+    assert!(m.labels.set(78, "9/9"));
+    assert!(m.labels.set(79, "1/1"));
+    assert!(m.labels.set(78, "1/1"));
+    let (_, svg) = map_plot(&m, 800, 600).expect("the unused labels are ignored");
+    assert!(svg.contains("1/1") && !svg.contains("9/9"));
+    assert!(!m.labels.set(80, "1/0"));
 
     let mut m = good.clone();
     m.band = Some((f64::NAN, 1.0));
@@ -621,7 +648,7 @@ fn smallest_images_render() {
     // 30 distinct labels in vertical stripes: more than the legend can list at this size.
     let x = grid(60, 0.0, 1.0);
     let y = grid(50, 0.0, 1.0);
-    let labels = (0..50 * 60)
+    let labels: Vec<String> = (0..50 * 60)
         .map(|k| format!("{}/{}", (k % 60) / 2, k % 2))
         .collect();
     let m = MapPlot::new("crowded", "x", "y", x, y, labels);

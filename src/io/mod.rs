@@ -7,6 +7,13 @@ use std::path::{Path, PathBuf};
 /// Write `contents` to `path` atomically: a temporary file in the same directory, flushed, then
 /// renamed over the target. Creates the directory if needed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
+    let tmp = write_temporary(path, contents)?;
+    commit(&tmp, path)
+}
+
+/// Write `contents` to a synced temporary file beside `path` (its folder created if needed);
+/// the temporary's path.
+fn write_temporary(path: &Path, contents: &[u8]) -> Result<PathBuf, OutputError> {
     use std::io::Write;
     let err = |e: std::io::Error| OutputError::Io {
         path: path.display().to_string(),
@@ -21,14 +28,25 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let tmp = path.with_file_name(format!(".{file_name}.tmp{}", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(err)?;
-        f.write_all(contents).map_err(err)?;
-        f.sync_all().map_err(err)?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(contents)?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
         let _ = std::fs::remove_file(&tmp);
-        err(e)
+        return Err(err(e));
+    }
+    Ok(tmp)
+}
+
+/// Move the temporary `tmp` to `path` (removed if that fails).
+fn commit(tmp: &Path, path: &Path) -> Result<(), OutputError> {
+    std::fs::rename(tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(tmp);
+        OutputError::Io {
+            path: path.display().to_string(),
+            source: e,
+        }
     })
 }
 
@@ -129,32 +147,31 @@ impl OutputSet {
     /// Write one file of the set atomically; a text file holding a non-finite token (NaN, inf)
     /// is refused.
     pub fn write(&mut self, name: &str, contents: &[u8]) -> Result<(), OutputError> {
-        if let Some((line, token)) = non_finite_token(contents) {
-            return Err(OutputError::NonFiniteToken {
-                what: name.to_string(),
-                token,
-                line,
-            });
-        }
-        write_atomic(&self.dir.join(name), contents)?;
-        self.files.retain(|f| f.name != name);
-        self.files.push(ManifestFile {
-            name: name.to_string(),
-            bytes: contents.len() as u64,
-            fnv1a: format!("{:016x}", fnv1a(contents)),
-        });
+        let entry = checked_write(&self.dir, name, contents)?;
+        self.record(entry);
         Ok(())
     }
 
-    /// Write `files` as the whole set of `command`'s run in `dir`.
+    fn record(&mut self, entry: ManifestFile) {
+        self.files.retain(|f| f.name != entry.name);
+        self.files.push(entry);
+    }
+
+    /// Write `files` as the whole set of `command`'s run in `dir`, the files in parallel; on
+    /// failure the error of the first failing file in order (and no manifest).
     pub fn write_all(
         dir: &Path,
         command: &str,
         files: &[(&str, Vec<u8>)],
     ) -> Result<(), OutputError> {
+        use rayon::prelude::*;
         let mut set = OutputSet::begin(dir, command)?;
-        for (name, bytes) in files {
-            set.write(name, bytes)?;
+        let written: Vec<Result<ManifestFile, OutputError>> = files
+            .par_iter()
+            .map(|(name, bytes)| checked_write(dir, name, bytes))
+            .collect();
+        for entry in written {
+            set.record(entry?);
         }
         set.finish()
     }
@@ -205,6 +222,32 @@ pub fn read_manifest(dir: &Path, command: &str) -> Result<Manifest, OutputError>
     Ok(m)
 }
 
+/// Write `dir/name` atomically unless it is text holding a non-finite token; its manifest entry.
+/// The check and the fingerprint run while the bytes go to disk: a refused file never leaves
+/// its temporary.
+fn checked_write(dir: &Path, name: &str, contents: &[u8]) -> Result<ManifestFile, OutputError> {
+    let path = dir.join(name);
+    let ((token, hash), tmp) = rayon::join(
+        || rayon::join(|| non_finite_token(contents), || fnv1a(contents)),
+        || write_temporary(&path, contents),
+    );
+    let tmp = tmp?;
+    if let Some((line, token)) = token {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(OutputError::NonFiniteToken {
+            what: name.to_string(),
+            token,
+            line,
+        });
+    }
+    commit(&tmp, &path)?;
+    Ok(ManifestFile {
+        name: name.to_string(),
+        bytes: contents.len() as u64,
+        fnv1a: format!("{hash:016x}"),
+    })
+}
+
 /// FNV-1a, 64 bits: a cheap fingerprint of a file (not a cryptographic hash).
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
@@ -215,26 +258,30 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 /// The first non-finite token of a text file (`NaN`, `inf`, `infinity`, any case, as a whole
 /// word), with its line; `None` for binary contents (a PNG) and clean text.
 pub fn non_finite_token(contents: &[u8]) -> Option<(usize, String)> {
-    // One pass over the bytes, no allocation: maps write SVGs of megabytes.
+    // No allocation, and only the words around an `n` are read (each token holds one): maps
+    // write CSVs of 12 MB with hardly any.
     let bytes = std::str::from_utf8(contents).ok()?.as_bytes();
     let is_word = |b: u8| b.is_ascii_alphanumeric() || b == b'_' || b >= 0x80;
-    let (mut line, mut i) = (1, 0);
-    while i < bytes.len() {
-        let c = bytes[i];
-        if !is_word(c) {
-            line += usize::from(c == b'\n');
-            i += 1;
+    let mut after = 0; // end of the last word read: a non-word byte or the end
+    for at in memchr::memchr2_iter(b'n', b'N', bytes) {
+        if at < after {
             continue;
         }
-        let start = i;
-        while i < bytes.len() && is_word(bytes[i]) {
-            i += 1;
-        }
-        let w = &bytes[start..i];
+        let start = bytes[after..at]
+            .iter()
+            .rposition(|&b| !is_word(b))
+            .map_or(after, |p| after + p + 1);
+        let end = bytes[at..]
+            .iter()
+            .position(|&b| !is_word(b))
+            .map_or(bytes.len(), |p| at + p);
+        after = end;
+        let w = &bytes[start..end];
         if [&b"nan"[..], b"inf", b"infinity"]
             .iter()
             .any(|t| w.eq_ignore_ascii_case(t))
         {
+            let line = 1 + memchr::memchr_iter(b'\n', &bytes[..start]).count();
             return Some((line, String::from_utf8_lossy(w).into_owned()));
         }
     }
@@ -305,6 +352,46 @@ fn io_error(path: &Path, e: std::io::Error) -> OutputError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// Every word read in order: the plain statement of what [`non_finite_token`] finds.
+    fn first_token_word_by_word(contents: &[u8]) -> Option<(usize, String)> {
+        let text = std::str::from_utf8(contents).ok()?;
+        let is_word = |c: char| c.is_ascii_alphanumeric() || c == '_' || !c.is_ascii();
+        for (k, line) in text.split('\n').enumerate() {
+            for w in line.split(|c: char| !is_word(c)) {
+                if ["nan", "inf", "infinity"]
+                    .iter()
+                    .any(|t| w.eq_ignore_ascii_case(t))
+                {
+                    return Some((k + 1, w.to_string()));
+                }
+            }
+        }
+        None
+    }
+
+    proptest! {
+        #[test]
+        fn the_token_scan_reads_every_word(
+            parts in proptest::collection::vec(
+                prop_oneof![
+                    Just("nan"), Just("NaN"), Just("inf"), Just("-Infinity"), Just("n"),
+                    Just("nn"), Just("info"), Just("nano"), Just("1e-9"), Just(","),
+                    Just("\n"), Just(" "), Just("_"), Just("é"), Just("Ωn"), Just("x"),
+                    Just("0.5"), Just("NAN\n"),
+                ],
+                0..40,
+            ),
+            bad_utf8 in any::<bool>(),
+        ) {
+            let mut bytes = parts.concat().into_bytes();
+            if bad_utf8 {
+                bytes.push(0xff);
+            }
+            prop_assert_eq!(non_finite_token(&bytes), first_token_word_by_word(&bytes));
+        }
+    }
 
     #[test]
     fn stale_temporaries_are_removed_and_live_ones_kept() {

@@ -27,8 +27,11 @@ const RECT_WIDTH: f64 = 2.0;
 /// [`SAFE_STATE`] and [`SAFE_LABEL`] are always [`SAFE_STATE_COLOUR`] (light green) and
 /// [`NO_STABLE_STATE`] always [`NO_STABLE_STATE_COLOUR`] (grey); the other labels take the
 /// categorical palette in sorted order, so the colours depend only on the set of labels present.
-pub fn map_colours(labels: &[String]) -> Vec<(String, [u8; 3])> {
-    let distinct: BTreeSet<&str> = labels.iter().map(String::as_str).collect();
+pub fn map_colours<'a, S>(labels: impl IntoIterator<Item = &'a S>) -> Vec<(String, [u8; 3])>
+where
+    S: AsRef<str> + ?Sized + 'a,
+{
+    let distinct: BTreeSet<&str> = labels.into_iter().map(AsRef::as_ref).collect();
     let mut next = 0usize;
     distinct
         .into_iter()
@@ -57,7 +60,19 @@ pub(super) struct Map<'a> {
 impl<'a> Map<'a> {
     pub(super) fn new(m: &'a MapPlot) -> Result<Self, PlotError> {
         check_grid(&m.x, &m.y, m.labels.len(), "labels")?;
-        for (i, l) in m.labels.iter().enumerate() {
+        // Each distinct label is checked once; a bad one is named by its first point.
+        let names = m.labels.names();
+        let mut first: Vec<Option<usize>> = vec![None; names.len()];
+        for (i, &k) in m.labels.ids().iter().enumerate() {
+            first[k as usize].get_or_insert(i);
+        }
+        let mut used: Vec<(usize, &str)> = first
+            .iter()
+            .zip(names)
+            .filter_map(|(i, l)| i.map(|i| (i, l.as_str())))
+            .collect();
+        used.sort_unstable();
+        for &(i, l) in &used {
             check::label(|| format!("labels[{i}]"), l)?;
         }
         check::band(m.band)?;
@@ -72,15 +87,21 @@ impl<'a> Map<'a> {
             check::interval(&format!("rects[{i}].y"), ("lo", "hi"), r.y.0, r.y.1)?;
             check::label(|| format!("rects[{i}].label"), &r.label)?;
         }
-        let colours = map_colours(&m.labels);
-        let ids: Vec<usize> = m
-            .labels
+        let colours = map_colours(used.iter().map(|&(_, l)| l));
+        // The colour number of each distinct label, then of each point.
+        let colour_of: Vec<usize> = names
             .iter()
             .map(|l| {
                 colours
                     .binary_search_by(|(c, _)| c.as_str().cmp(l.as_str()))
                     .unwrap_or(0)
             })
+            .collect();
+        let ids: Vec<usize> = m
+            .labels
+            .ids()
+            .iter()
+            .map(|&k| colour_of[k as usize])
             .collect();
         let fills: Vec<RGBColor> = colours.iter().map(|(_, c)| rgb(*c)).collect();
         let cells = Cells::new(&m.x, &m.y, &ids, &fills)?;

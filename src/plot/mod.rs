@@ -234,9 +234,9 @@ pub struct MapPlot {
     pub x: Vec<f64>,
     /// y grid values, strictly increasing (Np ≥ 1).
     pub y: Vec<f64>,
-    /// Label of every grid point, row-major: `labels[j * x.len() + i]` is the point
+    /// Label of every grid point, row-major: label `j * x.len() + i` is the point
     /// `(x[i], y[j])`. Length `x.len() * y.len()`, no empty labels.
-    pub labels: Vec<String>,
+    pub labels: GridLabels,
     /// Operating band `(lo, hi)` on x, drawn as two vertical lines.
     pub band: Option<(f64, f64)>,
     /// A marked point.
@@ -255,7 +255,7 @@ impl MapPlot {
         y_label: impl Into<String>,
         x: Vec<f64>,
         y: Vec<f64>,
-        labels: Vec<String>,
+        labels: impl Into<GridLabels>,
     ) -> Self {
         MapPlot {
             title: title.into(),
@@ -263,12 +263,150 @@ impl MapPlot {
             y_label: y_label.into(),
             x,
             y,
-            labels,
+            labels: labels.into(),
             band: None,
             marked: None,
             boundary: Vec::new(),
             rects: Vec::new(),
         }
+    }
+}
+
+/// The labels of a grid's points in order, each distinct label stored once.
+///
+/// A map of 501 × 801 points has a handful of distinct states; the points hold the number of
+/// their label, so building, checking and colouring a map costs no string per point.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GridLabels {
+    /// The distinct labels in order of first appearance (after [`GridLabels::set`], possibly
+    /// some no point uses).
+    names: Vec<String>,
+    /// The number of each point's label in `names`.
+    ids: Vec<u32>,
+    /// `names` by label, for [`GridLabels::push`].
+    index: std::collections::HashMap<String, u32>,
+}
+
+impl GridLabels {
+    /// No labels, room for `n` points.
+    pub fn with_capacity(n: usize) -> Self {
+        GridLabels {
+            ids: Vec::with_capacity(n),
+            ..GridLabels::default()
+        }
+    }
+
+    /// The number of `label` in the distinct labels, added if new.
+    fn id_of(&mut self, label: &str) -> u32 {
+        // Neighbouring points mostly share their label.
+        if let Some(&last) = self.ids.last() {
+            if self.names[last as usize] == label {
+                return last;
+            }
+        }
+        if let Some(&k) = self.index.get(label) {
+            return k;
+        }
+        let k = u32::try_from(self.names.len()).unwrap_or(u32::MAX);
+        self.names.push(label.to_string());
+        self.index.insert(label.to_string(), k);
+        k
+    }
+
+    /// Append the label of the next point.
+    pub fn push(&mut self, label: &str) {
+        let k = self.id_of(label);
+        self.ids.push(k);
+    }
+
+    /// Replace the label of point `i`; `false` (and no change) if there is no point `i`.
+    pub fn set(&mut self, i: usize, label: &str) -> bool {
+        if i >= self.ids.len() {
+            return false;
+        }
+        self.ids[i] = self.id_of(label);
+        true
+    }
+
+    /// Remove the last point's label.
+    pub fn pop(&mut self) -> Option<&str> {
+        let k = self.ids.pop()?;
+        Some(&self.names[k as usize])
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// No points.
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// The label of point `i`.
+    pub fn get(&self, i: usize) -> Option<&str> {
+        self.ids.get(i).map(|&k| self.names[k as usize].as_str())
+    }
+
+    /// The labels of the points in order.
+    pub fn iter(&self) -> GridLabelsIter<'_> {
+        GridLabelsIter {
+            names: &self.names,
+            ids: self.ids.iter(),
+        }
+    }
+
+    /// The distinct labels (indexed by [`GridLabels::ids`]).
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The number of each point's label in [`GridLabels::names`].
+    pub fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+}
+
+impl<S: AsRef<str>> FromIterator<S> for GridLabels {
+    fn from_iter<I: IntoIterator<Item = S>>(iter: I) -> Self {
+        let iter = iter.into_iter();
+        let mut g = GridLabels::with_capacity(iter.size_hint().0);
+        for l in iter {
+            g.push(l.as_ref());
+        }
+        g
+    }
+}
+
+impl From<Vec<String>> for GridLabels {
+    fn from(v: Vec<String>) -> Self {
+        v.into_iter().collect()
+    }
+}
+
+/// The labels of a [`GridLabels`]' points in order.
+#[derive(Debug, Clone)]
+pub struct GridLabelsIter<'a> {
+    names: &'a [String],
+    ids: std::slice::Iter<'a, u32>,
+}
+
+impl<'a> Iterator for GridLabelsIter<'a> {
+    type Item = &'a str;
+    fn next(&mut self) -> Option<&'a str> {
+        self.ids.next().map(|&k| self.names[k as usize].as_str())
+    }
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.ids.size_hint()
+    }
+}
+
+impl<'a> IntoIterator for &'a GridLabels {
+    type Item = &'a str;
+    type IntoIter = GridLabelsIter<'a>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
     }
 }
 

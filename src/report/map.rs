@@ -53,12 +53,23 @@ pub fn map_csv(m: &DomainMap, param: Param, u: Units) -> Result<String, OutputEr
             Some((name, _, f)) => format!(",{}", check(f(m.ys[j]), name)?),
             None => String::new(),
         };
+        let mut last: Option<(Option<crate::impact::State>, &str)> = None;
         for (i, st) in row.states.iter().enumerate() {
-            let cell = cells.entry(*st).or_insert_with(|| match st {
-                Some(s) => format!("{},{},{}", s.n, s.impacts_label(), s.label()),
-                None => "-1,?,?".to_string(),
-            });
-            let _ = writeln!(text, "{},{y},{cell}{}{yp}", xs[i], rpm[i]);
+            let cell = match last {
+                Some((s, c)) if s == *st => c,
+                _ => {
+                    let c = cells.entry(*st).or_insert_with(|| match st {
+                        Some(s) => format!("{},{},{}", s.n, s.impacts_label(), s.label()),
+                        None => "-1,?,?".to_string(),
+                    });
+                    last = Some((*st, c.as_str()));
+                    c.as_str()
+                }
+            };
+            // 400 000 lines: pieces appended, not formatted.
+            for piece in [xs[i].as_str(), ",", &y, ",", cell, &rpm[i], &yp, "\n"] {
+                text.push_str(piece);
+            }
         }
     }
     Ok(text)
@@ -100,16 +111,19 @@ pub fn map_plot_data(
     y_label: &str,
     title: String,
 ) -> crate::plot::MapPlot {
-    let mut cache = std::collections::HashMap::new();
-    let mut labels = Vec::with_capacity(m.xs.len() * m.ys.len());
+    let mut labels = crate::plot::GridLabels::with_capacity(m.xs.len() * m.ys.len());
+    // A label is made where the state changes along a row, not at every point.
+    let mut last: Option<(Option<crate::impact::State>, String)> = None;
     for row in &m.rows {
         for st in &row.states {
-            labels.push(
-                cache
-                    .entry(*st)
-                    .or_insert_with(|| st.map(|s| s.label()).unwrap_or_else(|| "?".into()))
-                    .clone(),
-            );
+            match &last {
+                Some((s, l)) if s == st => labels.push(l),
+                _ => {
+                    let l = st.map(|s| s.label()).unwrap_or_else(|| "?".into());
+                    labels.push(&l);
+                    last = Some((*st, l));
+                }
+            }
         }
     }
     let mut p =

@@ -4,7 +4,8 @@
 
 use super::{fmt_num, to_json, OutputError};
 use crate::plot::{
-    heatmap_plot, map_plot, scatter_plot, HeatmapPlot, MapPlot, ScatterPlot, ScatterPoint,
+    heatmap_plot, map_plot, scatter_plot, GridLabels, HeatmapPlot, MapPlot, ScatterPlot,
+    ScatterPoint,
 };
 use crate::study::outcome::{larger_is_better, metric_names, non_dominated, ranked, Completeness};
 use crate::study::run::{CaseRecord, CaseStatus};
@@ -369,7 +370,7 @@ fn grid_plots(study: &Study, records: &[CaseRecord]) -> Vec<(String, GridPlot)> 
                     marked: Vec::new(),
                 })
             } else {
-                let labels = idx
+                let labels: GridLabels = idx
                     .iter()
                     .map(|r| {
                         r.and_then(|r| r.metrics.get(&metric))
