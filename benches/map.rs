@@ -1,10 +1,14 @@
 //! Issue 5 target: `gearopt map problems/paper.toml --y b --y-range 0.1,2.0 --grid 801x501`
 //! with the first-order method ≤ 1 s wall on this 2-core machine (memory is measured with
-//! /usr/bin/time on the command, see the README). Also the single-core time.
+//! /usr/bin/time on the command, see the README). Also the single-core time, and (issue 16)
+//! what the `gearopt map problems/plane_b.toml` command does after the computation: its files
+//! built, and built and written as one output set.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
+use gearopt::io::OutputSet;
 use gearopt::map::domain_map;
+use gearopt::report::map::{map_files, MapSummary};
 use std::path::Path;
 use std::time::Duration;
 
@@ -41,6 +45,26 @@ fn bench(c: &mut Criterion) {
         b.iter(|| one.install(|| domain_map(&p.model, &cfg, &|| {}).unwrap()))
     });
     g.finish();
+
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_b.toml");
+    let p = load_problem(&path, &[]).expect("plane_b.toml");
+    let cfg = p.map.clone().expect("map plane");
+    let m = domain_map(&p.model, &cfg, &|| {}).unwrap();
+    let summary = MapSummary::of(&p, &cfg, &m, 0.0);
+    let dir = std::env::temp_dir().join(format!("gearopt-bench-map-{}", std::process::id()));
+    let mut g = c.benchmark_group("map_plane_b_outputs");
+    g.sample_size(20);
+    g.bench_function("files", |b| {
+        b.iter(|| map_files(&p, &cfg, &m, &summary).unwrap())
+    });
+    g.bench_function("files_written", |b| {
+        b.iter(|| {
+            let files = map_files(&p, &cfg, &m, &summary).unwrap();
+            OutputSet::write_all(&dir, "map", &files).unwrap()
+        })
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 criterion_group!(benches, bench);

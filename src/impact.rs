@@ -120,10 +120,15 @@ impl State {
     pub fn from_solutions(impacts: impl IntoIterator<Item = Impact>) -> State {
         let mut s = State::default();
         for i in impacts {
-            s.n += 1;
-            s.impacts.insert(i);
+            s.add(i);
         }
         s
+    }
+
+    /// One more stable solution, with impact index `i`.
+    pub fn add(&mut self, i: Impact) {
+        self.n += 1;
+        self.impacts.insert(i);
     }
 
     /// Safe operation: exactly one stable solution, without impact.

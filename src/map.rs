@@ -236,7 +236,8 @@ impl DomainMap {
 
 /// States at every (increasing) grid Ω: each segment visits only the grid points it covers.
 fn grid_states(branches: &[FrequencyResponse], xs: &[f64], b: f64) -> Vec<State> {
-    let mut sols: Vec<Vec<Impact>> = vec![Vec::new(); xs.len()];
+    // The state is a count and a set: accumulated in place, no list per grid point.
+    let mut states = vec![State::default(); xs.len()];
     for r in branches {
         let pts = &r.points;
         let last = pts.len().saturating_sub(2);
@@ -254,12 +255,12 @@ fn grid_states(branches: &[FrequencyResponse], xs: &[f64], b: f64) -> Vec<State>
                 if let Some(t) = segment_at(a, p, w, k == last) {
                     let lmin = a.lambda_min + t * (p.lambda_min - a.lambda_min);
                     let lmax = a.lambda_max + t * (p.lambda_max - a.lambda_max);
-                    sols[i].push(Impact::classify(lmin, lmax, b));
+                    states[i].add(Impact::classify(lmin, lmax, b));
                 }
             }
         }
     }
-    sols.into_iter().map(State::from_solutions).collect()
+    states
 }
 
 /// Compute one row: the main branch, the extra branches, the states and the boundaries.

@@ -235,6 +235,32 @@ pub fn map_tables(
     Ok((map_csv(m, param, u)?, boundaries_csv(m, param.name(), u)?))
 }
 
+/// Every file of `gearopt map` in its order (`map.csv`, `boundaries.csv`, `map_summary.json`,
+/// `map.png`, `map.svg`), the pictures and the tables built in parallel.
+pub fn map_files(
+    problem: &Problem,
+    cfg: &MapConfig,
+    m: &DomainMap,
+    summary: &MapSummary<'_>,
+) -> Result<Vec<(&'static str, Vec<u8>)>, OutputError> {
+    let (pictures, tables) = rayon::join(
+        || map_pictures(problem, cfg, m),
+        || map_tables(problem, m, cfg.param),
+    );
+    let (png, svg) = pictures?;
+    let (map_csv, boundaries_csv) = tables?;
+    Ok(vec![
+        ("map.csv", map_csv.into_bytes()),
+        ("boundaries.csv", boundaries_csv.into_bytes()),
+        (
+            "map_summary.json",
+            super::to_json("map_summary.json", summary)?.into_bytes(),
+        ),
+        ("map.png", png),
+        ("map.svg", svg.into_bytes()),
+    ])
+}
+
 /// The map pictures of `gearopt map` (PNG, SVG).
 pub fn map_pictures(
     problem: &Problem,

@@ -6,7 +6,6 @@ use clap::Args;
 use gearopt::config::Override;
 use gearopt::io::OutputSet;
 use gearopt::report::map as report;
-use gearopt::report::to_json;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -88,23 +87,7 @@ pub fn run_map(a: &MapArgs) -> Result<i32> {
     let elapsed = t.elapsed().as_secs_f64() * 1e3;
     bar.finish_and_clear();
     let summary = report::MapSummary::of(&problem, &cfg, &m, elapsed);
-    // The pictures and the CSV tables are independent: built in parallel.
-    let (pictures, tables) = rayon::join(
-        || report::map_pictures(&problem, &cfg, &m),
-        || report::map_tables(&problem, &m, cfg.param),
-    );
-    let (png, svg) = pictures?;
-    let (map_csv, boundaries_csv) = tables?;
-    let files = [
-        ("map.csv", map_csv.into_bytes()),
-        ("boundaries.csv", boundaries_csv.into_bytes()),
-        (
-            "map_summary.json",
-            to_json("map_summary.json", &summary)?.into_bytes(),
-        ),
-        ("map.png", png),
-        ("map.svg", svg.into_bytes()),
-    ];
+    let files = report::map_files(&problem, &cfg, &m, &summary)?;
     OutputSet::write_all(&dir, "map", &files)?;
     if !a.problem.quiet {
         say!("{}", summary.text(&cfg));
