@@ -398,6 +398,12 @@ impl Model {
     /// [`Model::forcing`] into the caller's buffers (of length 2h + 1, overwritten), for the
     /// residual evaluated at every corrector iteration.
     pub fn forcing_into(&self, omega: f64, f: &mut [f64], df: &mut [f64]) {
+        assert!(
+            f.len() % 2 == 1 && df.len() == f.len(),
+            "forcing buffers of length 2h + 1 (got {} and {})",
+            f.len(),
+            df.len()
+        );
         let h = (f.len() - 1) / 2;
         f.fill(0.0);
         df.fill(0.0);

@@ -533,6 +533,19 @@ fn grid_labels_keep_every_point_and_each_label_once() {
     assert_eq!(g.ids(), [0, 0, 1, 0, 2, 1, 2, 2]);
     assert_eq!(g.get(4), Some("?"));
     assert_eq!(g.get(8), None);
+    // Equal by the points' labels, not by how they are stored.
+    let mut h: GridLabels = ["?", "2/0-1", "1/0", "9/9"].iter().collect();
+    for (i, l) in input.iter().enumerate().take(4) {
+        assert!(h.set(i, l));
+    }
+    for l in &input[4..] {
+        h.push(l);
+    }
+    assert_ne!(h.names(), g.names());
+    assert_eq!(h, g);
+    assert_eq!(format!("{h:?}"), format!("{input:?}"));
+    assert!(h.set(7, "1/0"));
+    assert_ne!(h, g);
 }
 
 #[test]

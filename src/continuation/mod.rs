@@ -21,6 +21,8 @@ pub trait Residual {
     /// Number of equations (= number of unknowns x, excluding the parameter).
     fn dim(&self) -> usize;
     /// Write R(y) into `r` and, if requested, the Jacobian `[∂R/∂x | ∂R/∂p]` (dim × (dim+1)).
+    /// Every entry of both must be written: the callers reuse their buffers from one
+    /// evaluation to the next.
     fn eval(&mut self, y: &[f64], r: &mut [f64], jac: Option<&mut DMatrix<f64>>);
 }
 

@@ -7,13 +7,6 @@ use std::path::{Path, PathBuf};
 /// Write `contents` to `path` atomically: a temporary file in the same directory, flushed, then
 /// renamed over the target. Creates the directory if needed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
-    let tmp = write_temporary(path, contents)?;
-    commit(&tmp, path)
-}
-
-/// Write `contents` to a synced temporary file beside `path` (its folder created if needed);
-/// the temporary's path.
-fn write_temporary(path: &Path, contents: &[u8]) -> Result<PathBuf, OutputError> {
     use std::io::Write;
     let err = |e: std::io::Error| OutputError::Io {
         path: path.display().to_string(),
@@ -28,25 +21,15 @@ fn write_temporary(path: &Path, contents: &[u8]) -> Result<PathBuf, OutputError>
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let tmp = path.with_file_name(format!(".{file_name}.tmp{}", std::process::id()));
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(contents)?;
-        f.sync_all()
-    });
-    if let Err(e) = written {
+    let written = std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(contents)?;
+            f.sync_all()
+        })
+        .and_then(|()| std::fs::rename(&tmp, path));
+    written.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        return Err(err(e));
-    }
-    Ok(tmp)
-}
-
-/// Move the temporary `tmp` to `path` (removed if that fails).
-fn commit(tmp: &Path, path: &Path) -> Result<(), OutputError> {
-    std::fs::rename(tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(tmp);
-        OutputError::Io {
-            path: path.display().to_string(),
-            source: e,
-        }
+        err(e)
     })
 }
 
@@ -147,7 +130,8 @@ impl OutputSet {
     /// Write one file of the set atomically; a text file holding a non-finite token (NaN, inf)
     /// is refused.
     pub fn write(&mut self, name: &str, contents: &[u8]) -> Result<(), OutputError> {
-        let entry = checked_write(&self.dir, name, contents)?;
+        check_tokens(name, contents)?;
+        let entry = fingerprinted_write(&self.dir, name, contents)?;
         self.record(entry);
         Ok(())
     }
@@ -157,8 +141,11 @@ impl OutputSet {
         self.files.push(entry);
     }
 
-    /// Write `files` as the whole set of `command`'s run in `dir`, the files in parallel; on
-    /// failure the error of the first failing file in order (and no manifest).
+    /// Write `files` as the whole set of `command`'s run in `dir`. Every text file is checked
+    /// for non-finite tokens before any is written (the first refused one in order is the
+    /// error, and nothing is written); then the files are written in parallel. When a write
+    /// fails, the others may have been written, but no manifest is, so the set is not trusted.
+    /// A name given twice keeps its last contents, as with [`OutputSet::write`].
     pub fn write_all(
         dir: &Path,
         command: &str,
@@ -166,9 +153,21 @@ impl OutputSet {
     ) -> Result<(), OutputError> {
         use rayon::prelude::*;
         let mut set = OutputSet::begin(dir, command)?;
-        let written: Vec<Result<ManifestFile, OutputError>> = files
+        let checked: Vec<Result<(), OutputError>> = files
             .par_iter()
-            .map(|(name, bytes)| checked_write(dir, name, bytes))
+            .map(|(name, bytes)| check_tokens(name, bytes))
+            .collect();
+        checked.into_iter().collect::<Result<Vec<()>, _>>()?;
+        // The last file of each name only: two writes of one name would share a temporary.
+        let last: Vec<&(&str, Vec<u8>)> = files
+            .iter()
+            .enumerate()
+            .filter(|(i, (name, _))| !files[i + 1..].iter().any(|(n, _)| n == name))
+            .map(|(_, f)| f)
+            .collect();
+        let written: Vec<Result<ManifestFile, OutputError>> = last
+            .par_iter()
+            .map(|(name, bytes)| fingerprinted_write(dir, name, bytes))
             .collect();
         for entry in written {
             set.record(entry?);
@@ -222,25 +221,28 @@ pub fn read_manifest(dir: &Path, command: &str) -> Result<Manifest, OutputError>
     Ok(m)
 }
 
-/// Write `dir/name` atomically unless it is text holding a non-finite token; its manifest entry.
-/// The check and the fingerprint run while the bytes go to disk: a refused file never leaves
-/// its temporary.
-fn checked_write(dir: &Path, name: &str, contents: &[u8]) -> Result<ManifestFile, OutputError> {
-    let path = dir.join(name);
-    let ((token, hash), tmp) = rayon::join(
-        || rayon::join(|| non_finite_token(contents), || fnv1a(contents)),
-        || write_temporary(&path, contents),
-    );
-    let tmp = tmp?;
-    if let Some((line, token)) = token {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(OutputError::NonFiniteToken {
+/// Refuse a text file holding a non-finite token (NaN, inf), naming the file and the line.
+fn check_tokens(name: &str, contents: &[u8]) -> Result<(), OutputError> {
+    match non_finite_token(contents) {
+        Some((line, token)) => Err(OutputError::NonFiniteToken {
             what: name.to_string(),
             token,
             line,
-        });
+        }),
+        None => Ok(()),
     }
-    commit(&tmp, &path)?;
+}
+
+/// Write `dir/name` atomically (its tokens checked by the caller); its manifest entry. The
+/// fingerprint is computed while the bytes go to disk.
+fn fingerprinted_write(
+    dir: &Path,
+    name: &str,
+    contents: &[u8],
+) -> Result<ManifestFile, OutputError> {
+    let path = dir.join(name);
+    let (hash, written) = rayon::join(|| fnv1a(contents), || write_atomic(&path, contents));
+    written?;
     Ok(ManifestFile {
         name: name.to_string(),
         bytes: contents.len() as u64,
@@ -369,6 +371,35 @@ mod tests {
             }
         }
         None
+    }
+
+    #[test]
+    fn a_set_with_a_refused_file_writes_nothing_and_a_repeated_name_keeps_its_last_contents() {
+        let d = std::env::temp_dir().join(format!("gearopt-io-all-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        let files: Vec<(&str, Vec<u8>)> = vec![
+            ("a.csv", b"x\n1\n".to_vec()),
+            ("b.csv", b"x\n2\nnan\n".to_vec()),
+            ("c.csv", b"x\ninf\n".to_vec()),
+        ];
+        match OutputSet::write_all(&d, "map", &files) {
+            Err(OutputError::NonFiniteToken { what, line, .. }) => {
+                assert_eq!((what.as_str(), line), ("b.csv", 3))
+            }
+            other => panic!("expected the token of b.csv, got {other:?}"),
+        }
+        assert!(!d.join("a.csv").exists() && !d.join("map.manifest.json").exists());
+        let files: Vec<(&str, Vec<u8>)> = vec![
+            ("a.csv", b"first\n".to_vec()),
+            ("b.csv", b"b\n".to_vec()),
+            ("a.csv", b"last\n".to_vec()),
+        ];
+        OutputSet::write_all(&d, "map", &files).unwrap();
+        assert_eq!(std::fs::read(d.join("a.csv")).unwrap(), b"last\n");
+        let m = read_manifest(&d, "map").unwrap();
+        let names: Vec<&str> = m.files.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["b.csv", "a.csv"]);
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     proptest! {

@@ -276,7 +276,9 @@ impl MapPlot {
 ///
 /// A map of 501 × 801 points has a handful of distinct states; the points hold the number of
 /// their label, so building, checking and colouring a map costs no string per point.
-#[derive(Debug, Clone, PartialEq, Default)]
+///
+/// Two are equal when their points have the same labels, however the labels are stored.
+#[derive(Clone, Default)]
 pub struct GridLabels {
     /// The distinct labels in order of first appearance (after [`GridLabels::set`], possibly
     /// some no point uses).
@@ -307,7 +309,8 @@ impl GridLabels {
         if let Some(&k) = self.index.get(label) {
             return k;
         }
-        let k = u32::try_from(self.names.len()).unwrap_or(u32::MAX);
+        // More distinct labels than points a Vec can hold would be needed to overflow.
+        let k = u32::try_from(self.names.len()).expect("fewer than 2³² distinct labels");
         self.names.push(label.to_string());
         self.index.insert(label.to_string(), k);
         k
@@ -365,6 +368,19 @@ impl GridLabels {
     /// The number of each point's label in [`GridLabels::names`].
     pub fn ids(&self) -> &[u32] {
         &self.ids
+    }
+}
+
+impl PartialEq for GridLabels {
+    fn eq(&self, other: &Self) -> bool {
+        self.len() == other.len() && self.iter().eq(other.iter())
+    }
+}
+
+impl std::fmt::Debug for GridLabels {
+    /// The labels of the points, in order.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
     }
 }
 

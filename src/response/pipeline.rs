@@ -254,7 +254,8 @@ const CHUNK: usize = 16;
 
 /// One run of the streamed analysis.
 struct Slot {
-    /// The run so far with its system copy; `None` while a chunk of it is analysed.
+    /// The run so far with its system copy; `None` while a chunk of it is analysed and after
+    /// its last chunk (or a failure) handed it over.
     work: Option<(AnalysedRun, Hbm)>,
     /// Points of the run analysed or being analysed.
     taken: usize,
@@ -266,6 +267,10 @@ struct Live {
     pts: Vec<Point>,
     traced: bool,
     slots: Vec<Slot>,
+    /// Slots before this one have every point taken: [`Stream::pump`] starts here, so that a
+    /// branch of many short runs (one point each without continued exponents) costs no
+    /// quadratic scan.
+    open: usize,
 }
 
 /// The fixed inputs of the streamed analysis and its results.
@@ -287,26 +292,32 @@ impl<'a> Stream<'a> {
         let live = &mut *live;
         while live.slots.len() * self.k < live.pts.len() {
             let sys = self.template.clone();
-            let run = AnalysedRun::with_capacity(self.k);
+            // Room for a few chunks; a long run grows (`anchor_every` may be large).
+            let run = AnalysedRun::with_capacity(self.k.min(8 * CHUNK));
             live.slots.push(Slot {
                 work: Some((run, sys)),
                 taken: 0,
             });
         }
-        for (r, slot) in live.slots.iter_mut().enumerate() {
+        while live.slots.get(live.open).is_some_and(|s| s.taken == self.k) {
+            live.open += 1;
+        }
+        let open = live.open;
+        for (r, slot) in live.slots.iter_mut().enumerate().skip(open) {
             let start = r * self.k;
             let a = start + slot.taken;
-            let run_end = (start + self.k).min(if live.traced {
-                live.pts.len()
+            let run_end = if live.traced {
+                (start + self.k).min(live.pts.len())
             } else {
-                usize::MAX
-            });
+                start + self.k
+            };
             let b = (a + CHUNK).min(run_end);
             // Ready: the chunk's points and the one after them exist (or the branch ended).
             let ready = a < b && (b < live.pts.len() || (live.traced && b <= live.pts.len()));
-            if !ready || slot.work.is_none() {
+            if !ready {
                 continue;
             }
+            // Idle: no chunk of this run is being analysed.
             let Some((run, sys)) = slot.work.take() else {
                 continue;
             };

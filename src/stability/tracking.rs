@@ -146,8 +146,8 @@ enum Derivative<'a> {
 }
 
 /// The buffers of [`Characteristic::refine`] and [`Characteristic::log_derivative`], reused by
-/// every root of a step (they run a few million times per map and must not allocate per
-/// iteration).
+/// every root of a step and lent by the thread from one characteristic to the next (they run a
+/// few million times per map and must not allocate per iteration).
 #[derive(Default)]
 struct NewtonWork {
     t: DMatrix<Complex64>,
@@ -416,6 +416,12 @@ impl<'a> Characteristic<'a> {
     }
 }
 
+impl Drop for Characteristic<'_> {
+    fn drop(&mut self) {
+        NEWTON.give_back(std::mem::take(self.work.get_mut()));
+    }
+}
+
 /// |z| as the square root of |z|², not by `hypot` (which guards against overflow at several
 /// times the cost): for the tests of every Newton iteration, on values far from overflow.
 #[inline]
@@ -559,12 +565,6 @@ fn strip_limit(omega: f64, st: &StabilitySettings) -> f64 {
 /// extended strip, with a margin of half the window so that it is not re-found every step).
 fn mirror_from(omega: f64, st: &StabilitySettings) -> f64 {
     (0.5 - 1.5 * st.edge_tol) * omega
-}
-
-impl Drop for Characteristic<'_> {
-    fn drop(&mut self) {
-        NEWTON.give_back(std::mem::take(self.work.get_mut()));
-    }
 }
 
 /// Roots above this are dropped (their mirrors stand for them).
