@@ -15,9 +15,8 @@ pub(super) struct Ctx<'a, S: Residual> {
     work: Work,
 }
 
-/// The buffers of the corrector and the tangent, sized at the first use and reused by every
+/// The buffers of the corrector and the tangent, sized for the system and reused by every
 /// step, so that a step allocates only the point it returns.
-#[derive(Default)]
 struct Work {
     solve: SolveWork,
     /// The augmented unknown `y = (x, p)` of the corrector, and the predictor.
@@ -32,30 +31,49 @@ struct Work {
 }
 
 impl Work {
-    fn sized(&mut self, n: usize) {
-        if self.r.len() != n {
-            *self = Work {
-                solve: SolveWork::default(),
-                y: DVector::zeros(n + 1),
-                pred: vec![0.0; n + 1],
-                r: vec![0.0; n],
-                jac: DMatrix::zeros(n, n + 1),
-                bordered: vec![0.0; (n + 1) * (n + 1)],
-                t: vec![0.0; n + 1],
-            };
+    /// Buffers for a system of `n` equations.
+    fn new(n: usize) -> Self {
+        Work {
+            solve: SolveWork::default(),
+            y: DVector::zeros(n + 1),
+            pred: vec![0.0; n + 1],
+            r: vec![0.0; n],
+            jac: DMatrix::zeros(n, n + 1),
+            bordered: vec![0.0; (n + 1) * (n + 1)],
+            t: vec![0.0; n + 1],
         }
+    }
+
+    /// Unit tangent for the Jacobian `[R_x | R_p]` in `jac`: the solution of the bordered
+    /// system `[R_x | R_p; referenceᵀ]·t = e_{n+1}`, normalised.
+    fn tangent_of_jac(&mut self, reference: &[f64]) -> Option<Vec<f64>> {
+        let n = self.jac.nrows();
+        let m = n + 1;
+        for c in 0..m {
+            let column = &mut self.bordered[c * m..(c + 1) * m];
+            column[..n].copy_from_slice(&self.jac.as_slice()[c * n..(c + 1) * n]);
+            column[n] = reference[c];
+        }
+        self.t.fill(0.0);
+        self.t[n] = 1.0;
+        if !crate::linalg::lu_solve(&mut self.bordered, m, &mut self.t) {
+            return None;
+        }
+        let norm = nalgebra::DVectorView::from_slice(&self.t, m).norm();
+        if !norm.is_finite() || norm == 0.0 {
+            return None;
+        }
+        Some(self.t.iter().map(|v| v / norm).collect())
     }
 }
 
 impl<'a, S: Residual> Ctx<'a, S> {
     pub(super) fn new(sys: &'a mut S, solver: &SolverSettings) -> Self {
-        let mut work = Work::default();
-        work.sized(sys.dim());
         Ctx {
+            work: Work::new(sys.dim()),
             sys,
             solver: *solver,
             evaluations: 0,
-            work,
         }
     }
 
@@ -130,30 +148,6 @@ impl<'a, S: Residual> Ctx<'a, S> {
             iterations: it,
             kind: PointKind::Event,
         })
-    }
-}
-
-impl Work {
-    /// Unit tangent for the Jacobian `[R_x | R_p]` in `jac`: the solution of the bordered
-    /// system `[R_x | R_p; referenceᵀ]·t = e_{n+1}`, normalised.
-    fn tangent_of_jac(&mut self, reference: &[f64]) -> Option<Vec<f64>> {
-        let n = self.jac.nrows();
-        let m = n + 1;
-        for c in 0..m {
-            let column = &mut self.bordered[c * m..(c + 1) * m];
-            column[..n].copy_from_slice(&self.jac.as_slice()[c * n..(c + 1) * n]);
-            column[n] = reference[c];
-        }
-        self.t.fill(0.0);
-        self.t[n] = 1.0;
-        if !crate::linalg::lu_solve(&mut self.bordered, m, &mut self.t) {
-            return None;
-        }
-        let norm = nalgebra::DVectorView::from_slice(&self.t, m).norm();
-        if !norm.is_finite() || norm == 0.0 {
-            return None;
-        }
-        Some(self.t.iter().map(|v| v / norm).collect())
     }
 }
 

@@ -472,6 +472,23 @@ impl NullVector {
     fn change(&self) -> Option<&[Complex64]> {
         (self.data.len() == 2 * self.n).then(|| &self.data[self.n..])
     }
+
+    /// The vector (without a change yet) with its change from `previous` appended.
+    fn changed_from(mut self, previous: &[Complex64]) -> Self {
+        debug_assert!(self.data.len() == self.n && previous.len() == self.n);
+        for k in 0..self.n {
+            let d = self.data[k] - previous[k];
+            self.data.push(d);
+        }
+        self
+    }
+
+    /// The vector (without a change yet) with the change `dv` appended.
+    fn with_change(mut self, dv: &[Complex64]) -> Self {
+        debug_assert!(self.data.len() == self.n && dv.len() == self.n);
+        self.data.extend_from_slice(dv);
+        self
+    }
 }
 
 /// On the band edge: the mirror point `conj(s) + iΩ` is closer than `CLUSTER/T`, so a distinct
@@ -1070,10 +1087,7 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
     }
     let mut v = NullVector::new(v);
     if let (Some(p), true) = (g.v, v_step) {
-        for k in 0..v.n {
-            let d = v.data[k] - p[k];
-            v.data.push(d);
-        }
+        v = v.changed_from(p);
     }
     Some(Root {
         s,
@@ -1216,7 +1230,7 @@ fn add_mirrors(
 fn refine_spectators(ch: &Characteristic, roots: &mut [Root], omega: f64) -> Option<()> {
     let t = 2.0 * PI / omega;
     for r in roots.iter_mut().filter(|r| r.coarse) {
-        let (z, mut v) = ch.refine_to(r.s, r.v.as_ref()?.v(), None, false)?;
+        let (z, v) = ch.refine_to(r.s, r.v.as_ref()?.v(), None, false)?;
         let on_axis = z.im.abs() <= 1e-9 * (1.0 + z.norm());
         if (z - r.s).norm() * t > CLUSTER || on_axis != (r.s.im == 0.0) {
             return None;
@@ -1227,11 +1241,11 @@ fn refine_spectators(ch: &Characteristic, roots: &mut [Root], omega: f64) -> Opt
             z
         };
         // The change from the previous point stays the predictor's.
-        let n = v.len();
+        let mut fresh = NullVector::new(v);
         if let Some(d) = r.v.as_ref().and_then(NullVector::change) {
-            v.extend_from_slice(d);
+            fresh = fresh.with_change(d);
         }
-        r.v = Some(NullVector { data: v, n });
+        r.v = Some(fresh);
         r.coarse = false;
     }
     Some(())
