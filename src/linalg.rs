@@ -45,11 +45,67 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
     // size, so that the loops unroll: the same operations in the same order, hence the same
     // results.
     match (n, m) {
-        (4, 1) => eliminate(a, 4, b, 1),
-        (12, 1) => eliminate(a, 12, b, 1),
-        (20, 1) => eliminate(a, 20, b, 1),
+        (4, 1) => eliminate_one::<4>(a, b),
+        (12, 1) => eliminate_one::<12>(a, b),
+        (20, 1) => eliminate_one::<20>(a, b),
         _ => eliminate(a, n, b, m),
     }
+}
+
+/// [`eliminate`] for one right-hand side at a fixed order N, on rows of N entries, so that no
+/// index needs a bounds check and the short loops unroll: the same operations in the same
+/// order (checked bit for bit against it in the tests).
+#[inline(always)]
+fn eliminate_one<const N: usize>(a: &mut [Complex64], b: &mut [Complex64]) -> bool {
+    let (a, []) = a.as_chunks_mut::<N>() else {
+        unreachable!("solve_complex: a is not n × n")
+    };
+    let (a, b): (&mut [[Complex64; N]; N], &mut [Complex64; N]) = match (a.try_into(), b.try_into())
+    {
+        (Ok(a), Ok(b)) => (a, b),
+        _ => unreachable!("solve_complex: a is not n × n or b not n × 1"),
+    };
+    for k in 0..N {
+        let (mut p, mut best) = (k, a[k][k].norm_sqr());
+        for (r, row) in a.iter().enumerate().skip(k + 1) {
+            let v = row[k].norm_sqr();
+            if v > best {
+                (p, best) = (r, v);
+            }
+        }
+        if !(best > 0.0 && best.is_finite()) {
+            return false;
+        }
+        if p != k {
+            a.swap(k, p);
+            b.swap(k, p);
+        }
+        let inv = a[k][k].conj() * (1.0 / best);
+        a[k][k] = inv;
+        let (top, rest) = a.split_at_mut(k + 1);
+        let pivot = &top[k];
+        let (b_top, b_rest) = b.split_at_mut(k + 1);
+        let bk = b_top[k];
+        for (row, br) in rest.iter_mut().zip(b_rest.iter_mut()) {
+            let f = row[k] * inv;
+            if f.re == 0.0 && f.im == 0.0 {
+                continue;
+            }
+            for c in k + 1..N {
+                row[c] -= f * pivot[c];
+            }
+            *br -= f * bk;
+        }
+    }
+    for k in (0..N).rev() {
+        let inv = a[k][k];
+        let mut s = b[k];
+        for c in k + 1..N {
+            s -= a[k][c] * b[c];
+        }
+        b[k] = s * inv;
+    }
+    b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
 }
 
 #[inline(always)]
@@ -587,5 +643,43 @@ mod tests {
         let mut s = vec![Complex64::new(1.0, 1.0); 4];
         let mut y = vec![Complex64::new(1.0, 0.0); 2];
         assert!(!solve_complex(&mut s, 2, &mut y));
+    }
+
+    /// The fixed-order solves are the general elimination to the bit (same operations, same
+    /// order), with and without pivoting, zero multipliers included, and singular alike.
+    #[test]
+    fn fixed_order_solves_are_the_general_elimination_to_the_bit() {
+        let mut seed = 11u64;
+        let mut rnd = || lcg(&mut seed);
+        for n in [4usize, 12, 20] {
+            for case in 0..6 {
+                let mut a0: Vec<Complex64> =
+                    (0..n * n).map(|_| Complex64::new(rnd(), rnd())).collect();
+                match case {
+                    // Diagonally dominant: no row swaps.
+                    0 => (0..n).for_each(|k| a0[k * n + k] += Complex64::new(4.0 * n as f64, 0.0)),
+                    // Zeros below the first pivot: multipliers that are skipped.
+                    1 => (1..n).for_each(|r| a0[r * n] = Complex64::new(0.0, 0.0)),
+                    // Singular: two equal rows.
+                    2 => {
+                        let row: Vec<Complex64> = a0[..n].to_vec();
+                        a0[n..2 * n].copy_from_slice(&row);
+                    }
+                    _ => {}
+                }
+                let b0: Vec<Complex64> = (0..n).map(|_| Complex64::new(rnd(), rnd())).collect();
+                let (mut a1, mut b1) = (a0.clone(), b0.clone());
+                let (mut a2, mut b2) = (a0.clone(), b0.clone());
+                let ok1 = solve_complex(&mut a1, n, &mut b1);
+                let ok2 = eliminate(&mut a2, n, &mut b2, 1);
+                assert_eq!(ok1, ok2, "n = {n}, case {case}");
+                let bits = |v: &[Complex64]| -> Vec<(u64, u64)> {
+                    v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect()
+                };
+                if ok1 {
+                    assert_eq!(bits(&b1), bits(&b2), "n = {n}, case {case}");
+                }
+            }
+        }
     }
 }

@@ -202,6 +202,18 @@ fn conj_tol(z: Complex64) -> f64 {
     1e-9 * (1.0 + z.norm())
 }
 
+/// `|d| ≤ conj_tol(z)`, the magnitudes computed only where the components leave it open
+/// (the selection tests all pairs at every point): `|d| ≥ max(|Re d|, |Im d|)` and
+/// `conj_tol(z) ≤ 1e-9·(1 + |Re z| + |Im z|)`, here with a factor 2 against rounding, so the
+/// answer is the direct test's.
+fn within_conj_tol(d: Complex64, z: Complex64) -> bool {
+    let bound = 2e-9 * (1.0 + z.re.abs() + z.im.abs());
+    if d.re.abs() > bound || d.im.abs() > bound {
+        return false;
+    }
+    d.norm() <= conj_tol(z)
+}
+
 /// Upper members of the conjugate pairs near the band edge |Im s| = Ω/2 that stand for real
 /// negative multipliers. Such multipliers come in pairs (the monodromy determinant is positive),
 /// and truncation moves their exponents off the edge, so two edge pairs with different real
@@ -216,7 +228,7 @@ fn real_multiplier_pairs(eig: &[Complex64], omega: f64, st: &StabilitySettings) 
         .filter(|z| {
             z.im > 0.0
                 && (z.im - 0.5 * omega).abs() <= st.edge_tol * omega
-                && eig.iter().any(|&w| (w - z.conj()).norm() <= conj_tol(*z))
+                && eig.iter().any(|&w| within_conj_tol(w - z.conj(), *z))
         })
         .collect();
     let mut out = Vec::new();
@@ -352,10 +364,7 @@ pub(crate) fn select(
         }
         reach = z.im.abs();
         // The lower member of a band-edge pair that stands for one real negative multiplier.
-        let edge_twin = z.im < 0.0
-            && real_type
-                .iter()
-                .any(|&q| (q - z.conj()).norm() <= conj_tol(z));
+        let edge_twin = z.im < 0.0 && real_type.iter().any(|&q| within_conj_tol(q - z.conj(), z));
         if edge_twin
             || selected
                 .iter()
@@ -371,10 +380,9 @@ pub(crate) fn select(
     let consistent = selected.len() == want
         && selected.iter().all(|&z| {
             let zc = z.conj();
-            real_type.iter().any(|&q| (q - z).norm() <= conj_tol(z))
+            real_type.iter().any(|&q| within_conj_tol(q - z, z))
                 || selected.iter().any(|&q| {
-                    (q - zc).norm() <= conj_tol(z)
-                        || same_multiplier(q, zc, omega, settings.copy_tol)
+                    within_conj_tol(q - zc, z) || same_multiplier(q, zc, omega, settings.copy_tol)
                 })
         });
     if selected.len() < want {

@@ -138,7 +138,8 @@ struct ClusterWork {
 
 /// How [`Characteristic::eval_into`] returns `dT/ds`.
 enum Derivative<'a> {
-    Matrix(&'a mut DMatrix<Complex64>),
+    /// As a matrix laid out as T is.
+    Matrix(&'a mut [Complex64]),
     /// `dT/ds·v` only: the vector v, `∂P/∂λ·v`, the output.
     Applied(&'a [Complex64], &'a [Complex64], &'a mut [Complex64]),
     /// Not wanted.
@@ -150,13 +151,14 @@ enum Derivative<'a> {
 /// few million times per map and must not allocate per iteration).
 #[derive(Default)]
 struct NewtonWork {
-    t: DMatrix<Complex64>,
+    /// The order the buffers are sized for.
+    n: usize,
     /// In one allocation: the normalisation u, `∂P/∂λ·v`, `dT/ds·v` (n each), the bordered
-    /// matrix (row-major, (n+1)²) and its right-hand side (n+1, overwritten by the step).
+    /// matrix (row-major, (n+1)², T written into it in place) and its right-hand side (n+1,
+    /// overwritten by the step).
     newton: Vec<Complex64>,
-    /// dT/ds, and T and dT/ds row-major for the solve of the logarithmic derivative (sized at
-    /// the first cluster: most characteristics never need them).
-    dt: DMatrix<Complex64>,
+    /// T and dT/ds row-major for the solve of the logarithmic derivative (sized at the first
+    /// cluster: most characteristics never need them).
     rows: Vec<Complex64>,
 }
 
@@ -164,14 +166,13 @@ impl NewtonWork {
     /// This thread's spare buffers if they have order `n`, else new ones.
     fn lent(n: usize) -> Self {
         let w = NEWTON.take();
-        if w.t.nrows() == n {
+        if w.n == n && !w.newton.is_empty() {
             return w;
         }
         let zero = Complex64::new(0.0, 0.0);
         NewtonWork {
-            t: DMatrix::zeros(n, n),
+            n,
             newton: vec![zero; 3 * n + (n + 1) * (n + 2)],
-            dt: DMatrix::zeros(0, 0),
             rows: Vec::new(),
         }
     }
@@ -208,13 +209,21 @@ impl<'a> Characteristic<'a> {
     /// eigen-directions `c ∓ i·s` with `Z(s ± ikΩ)`; back in (c, s) components a scalar
     /// function z gives the block `½[[z₊ + z₋, −i(z₊ − z₋)], [i(z₊ − z₋), z₊ + z₋]]`.
     pub fn eval(&self, s: Complex64, t: &mut DMatrix<Complex64>, dt: &mut DMatrix<Complex64>) {
-        self.eval_into(s, t, Derivative::Matrix(dt));
+        let n = self.order();
+        let zero = Complex64::new(0.0, 0.0);
+        let (mut a, mut b) = (vec![zero; n * n], vec![zero; n * n]);
+        self.eval_into(s, &mut a, n, Derivative::Matrix(&mut b));
+        *t = DMatrix::from_row_slice(n, n, &a);
+        *dt = DMatrix::from_row_slice(n, n, &b);
     }
 
-    /// `T(s)`, and `dT/ds` as a matrix or only applied to a vector (`dT/ds·v = A'·v +
-    /// B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per harmonic, which is all Newton's method needs).
-    fn eval_into(&self, s: Complex64, t: &mut DMatrix<Complex64>, mut d: Derivative<'_>) {
+    /// `T(s)` into `t`, row-major with row stride `w` (so that it can fill the bordered
+    /// matrix of Newton's method in place), and `dT/ds` as a matrix of the same layout or only
+    /// applied to a vector (`dT/ds·v = A'·v + B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per
+    /// harmonic, which is all Newton's method needs).
+    fn eval_into(&self, s: Complex64, t: &mut [Complex64], w: usize, mut d: Derivative<'_>) {
         let n = self.order();
+        let dp = self.dp.as_slice();
         let h = basis::harmonics_of(n);
         let i = Complex64::i();
         let zero = Complex64::new(0.0, 0.0);
@@ -226,24 +235,24 @@ impl<'a> Characteristic<'a> {
             if k == 0 {
                 let (a, b, da, db) = self.structure.condensed_at(s);
                 for c in 0..n {
-                    t[(0, c)] = b * self.dp[(0, c)];
+                    t[c] = b * dp[c * n];
                 }
-                t[(0, 0)] += a;
+                t[0] += a;
                 match &mut d {
                     Derivative::Matrix(dt) => {
                         for c in 0..n {
-                            dt[(0, c)] = db * self.dp[(0, c)];
+                            dt[c] = db * dp[c * n];
                         }
-                        dt[(0, 0)] += da;
+                        dt[0] += da;
                     }
                     Derivative::Applied(v, pv, out) => out[0] = da * v[0] + db * pv[0],
                     Derivative::Skip => {}
                 }
                 continue;
             }
-            let w = Complex64::new(0.0, k as f64 * self.omega);
-            let (ap, bp, dap, dbp) = self.structure.condensed_at(s + w);
-            let (am, bm, dam, dbm) = self.structure.condensed_at(s - w);
+            let kw = Complex64::new(0.0, k as f64 * self.omega);
+            let (ap, bp, dap, dbp) = self.structure.condensed_at(s + kw);
+            let (am, bm, dam, dbm) = self.structure.condensed_at(s - kw);
             let (ba, bb, bda, bdb) = (
                 block(ap, am),
                 block(bp, bm),
@@ -252,20 +261,19 @@ impl<'a> Characteristic<'a> {
             );
             let r = [2 * k - 1, 2 * k];
             // Rows r of  a·I + b·∂P/∂λ  for 2 × 2 blocks a, b (T, and its derivative).
-            let rows =
-                |m: &mut DMatrix<Complex64>, a: &[[Complex64; 2]; 2], b: &[[Complex64; 2]; 2]| {
-                    for c in 0..n {
-                        let g = [self.dp[(r[0], c)], self.dp[(r[1], c)]];
-                        for x in 0..2 {
-                            m[(r[x], c)] = b[x][0] * g[0] + b[x][1] * g[1];
-                        }
-                    }
+            let rows = |m: &mut [Complex64], a: &[[Complex64; 2]; 2], b: &[[Complex64; 2]; 2]| {
+                for c in 0..n {
+                    let g = [dp[c * n + r[0]], dp[c * n + r[1]]];
                     for x in 0..2 {
-                        for y in 0..2 {
-                            m[(r[x], r[y])] += a[x][y];
-                        }
+                        m[r[x] * w + c] = b[x][0] * g[0] + b[x][1] * g[1];
                     }
-                };
+                }
+                for x in 0..2 {
+                    for y in 0..2 {
+                        m[r[x] * w + r[y]] += a[x][y];
+                    }
+                }
+            };
             rows(t, &ba, &bb);
             match &mut d {
                 Derivative::Matrix(dt) => rows(dt, &bda, &bdb),
@@ -308,7 +316,7 @@ impl<'a> Characteristic<'a> {
     ) -> Option<(Complex64, Vec<Complex64>)> {
         let n = self.order();
         let mut guard = self.work.borrow_mut();
-        let NewtonWork { t, newton, .. } = &mut *guard;
+        let NewtonWork { newton, .. } = &mut *guard;
         let (u, rest) = newton.split_at_mut(n);
         let (pv, rest) = rest.split_at_mut(n);
         let (dtv, rest) = rest.split_at_mut(n);
@@ -333,17 +341,21 @@ impl<'a> Characteristic<'a> {
         let mut last = 0.0;
         for _ in 0..MAX_NEWTON {
             // ∂P/∂λ·v, for the derivative applied to v.
+            let dp = self.dp.as_slice();
             for (r, p) in pv.iter_mut().enumerate() {
-                *p = (0..n).map(|c| v[c] * self.dp[(r, c)]).sum();
+                let mut acc = zero;
+                for c in 0..n {
+                    acc += v[c] * dp[c * n + r];
+                }
+                *p = acc;
             }
-            self.eval_into(s, t, Derivative::Applied(&v, pv, dtv));
+            // T in place in the bordered matrix.
+            self.eval_into(s, m, w, Derivative::Applied(&v, pv, dtv));
             let mut uv = zero;
             for r in 0..n {
                 let mut tv = zero;
                 for c in 0..n {
-                    let a = t[(r, c)];
-                    m[r * w + c] = a;
-                    tv += a * v[c];
+                    tv += m[r * w + c] * v[c];
                 }
                 m[r * w + n] = dtv[r];
                 m[n * w + r] = u[r].conj();
@@ -381,9 +393,9 @@ impl<'a> Characteristic<'a> {
     /// from the dense computation, which gives eigenvalues only).
     fn start_vector(&self, s0: Complex64) -> Option<DVector<Complex64>> {
         let n = self.order();
-        let mut t = DMatrix::zeros(n, n);
-        self.eval_into(s0, &mut t, Derivative::Skip);
-        let lu = t.lu();
+        let mut rows = vec![Complex64::new(0.0, 0.0); n * n];
+        self.eval_into(s0, &mut rows, n, Derivative::Skip);
+        let lu = DMatrix::from_row_slice(n, n, &rows).lu();
         // A fixed, generic start (deterministic; not orthogonal to any eigenvector in practice).
         let mut v = DVector::from_fn(n, |r, _| Complex64::new(1.0 + 0.37 * r as f64, 0.1));
         for _ in 0..2 {
@@ -402,16 +414,10 @@ impl<'a> Characteristic<'a> {
     fn log_derivative(&self, s: Complex64) -> Option<Complex64> {
         let n = self.order();
         let mut guard = self.work.borrow_mut();
-        let NewtonWork { t, dt, rows, .. } = &mut *guard;
-        if dt.nrows() != n {
-            *dt = DMatrix::zeros(n, n);
-            rows.resize(2 * n * n, Complex64::new(0.0, 0.0));
-        }
-        self.eval(s, t, dt);
+        let NewtonWork { rows, .. } = &mut *guard;
+        rows.resize(2 * n * n, Complex64::new(0.0, 0.0));
         let (a, x) = rows.split_at_mut(n * n);
-        for k in 0..n * n {
-            (a[k], x[k]) = (t[(k / n, k % n)], dt[(k / n, k % n)]);
-        }
+        self.eval_into(s, a, n, Derivative::Matrix(x));
         solve_complex_many(a, n, x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
     }
 }
