@@ -48,6 +48,10 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
         (4, 1) => eliminate_one::<4>(a, b),
         (12, 1) => eliminate_one::<12>(a, b),
         (20, 1) => eliminate_one::<20>(a, b),
+        // The cluster iteration's T⁻¹·T' (order 2H+1, as many right-hand sides).
+        (3, 3) => eliminate(a, 3, b, 3),
+        (11, 11) => eliminate(a, 11, b, 11),
+        (19, 19) => eliminate(a, 19, b, 19),
         _ => eliminate(a, n, b, m),
     }
 }
@@ -311,11 +315,12 @@ fn hessenberg(a: &mut [f64], n: usize) {
             }
         }
         // A ← A·(I − βvvᵀ) on all rows, columns k+1..
-        for i in 0..n {
-            let row = &mut a[i * n..(i + 1) * n];
-            let s: f64 = (k + 1..n).map(|j| row[j] * v[j]).sum::<f64>() * beta;
-            for j in k + 1..n {
-                row[j] -= s * v[j];
+        let vk = &v[k + 1..n];
+        for row in a.chunks_exact_mut(n) {
+            let row = &mut row[k + 1..];
+            let s: f64 = row.iter().zip(vk).map(|(x, y)| x * y).sum::<f64>() * beta;
+            for (x, &y) in row.iter_mut().zip(vk) {
+                *x -= s * y;
             }
         }
         // Exact zeros below the subdiagonal.
@@ -472,24 +477,39 @@ fn hqr(a: &mut [f64], n: usize, out: &mut Vec<Complex64>) -> Result<(), EigenErr
                     let z = r / s;
                     q /= p;
                     r /= p;
-                    for j in k..=nu {
-                        let mut pp = a[idx(k, j)] + q * a[idx(k + 1, j)];
-                        if k != nu - 1 {
-                            pp += r * a[idx(k + 2, j)];
-                            a[idx(k + 2, j)] -= pp * z;
+                    // Rows k, k+1 (and k+2) as slices of the active columns, the columns' three
+                    // entries of each row together: no index is checked in these loops, which
+                    // are most of the iteration's work. The same operations in the same order.
+                    let three = k != nu - 1;
+                    let (r0, rest) = a[k * n..].split_at_mut(n);
+                    let (r1, rest) = rest.split_at_mut(n);
+                    let (r0, r1) = (&mut r0[k..=nu], &mut r1[k..=nu]);
+                    if three {
+                        let r2 = &mut rest[k..=nu];
+                        for ((a0, a1), a2) in r0.iter_mut().zip(r1.iter_mut()).zip(r2.iter_mut()) {
+                            let mut pp = *a0 + q * *a1;
+                            pp += r * *a2;
+                            *a2 -= pp * z;
+                            *a1 -= pp * y;
+                            *a0 -= pp * x;
                         }
-                        a[idx(k + 1, j)] -= pp * y;
-                        a[idx(k, j)] -= pp * x;
+                    } else {
+                        for (a0, a1) in r0.iter_mut().zip(r1.iter_mut()) {
+                            let pp = *a0 + q * *a1;
+                            *a1 -= pp * y;
+                            *a0 -= pp * x;
+                        }
                     }
                     let mmin = nu.min(k + 3);
                     for i in l..=mmin {
-                        let mut pp = x * a[idx(i, k)] + y * a[idx(i, k + 1)];
-                        if k != nu - 1 {
-                            pp += z * a[idx(i, k + 2)];
-                            a[idx(i, k + 2)] -= pp * r;
+                        let row = &mut a[i * n + k..];
+                        let mut pp = x * row[0] + y * row[1];
+                        if three {
+                            pp += z * row[2];
+                            row[2] -= pp * r;
                         }
-                        a[idx(i, k + 1)] -= pp * q;
-                        a[idx(i, k)] -= pp;
+                        row[1] -= pp * q;
+                        row[0] -= pp;
                     }
                 }
             }
