@@ -203,7 +203,8 @@ impl<'a> Characteristic<'a> {
         self.dp.nrows()
     }
 
-    /// `T(s)` and `dT/ds` in the real Fourier basis `[m, c1, s1, …]`.
+    /// `T(s)` and `dT/ds` in the real Fourier basis `[m, c1, s1, …]` (docs/model.md §5.3), as
+    /// new matrices (the Newton iteration fills its own buffers instead).
     ///
     /// On harmonic k the operator `Z(d/dτ)` acting on `e^{sτ}(c·cos kΩτ + s·sin kΩτ)` has the
     /// eigen-directions `c ∓ i·s` with `Z(s ± ikΩ)`; back in (c, s) components a scalar
