@@ -190,6 +190,8 @@ impl<'a> Characteristic<'a> {
     /// For the structure, Ω and the mesh-force Jacobian `∂P/∂λ` (real Fourier basis) of the
     /// solution; the same inputs as [`hill`](super::hill).
     pub fn new(structure: &'a Structure, omega: f64, dp: &'a DMatrix<f64>) -> Self {
+        // ∂P/∂λ is read by column-major index (`eval_into`, `refine_to`).
+        assert_eq!(dp.nrows(), dp.ncols(), "∂P/∂λ must be square");
         Characteristic {
             structure,
             omega,
