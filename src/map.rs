@@ -198,6 +198,12 @@ pub struct Row {
     pub error: Option<String>,
     /// Branch points computed in this row.
     pub points: usize,
+    /// Of those, the points whose Floquet exponents were continued from the previous point
+    /// (the others computed by the dense Hill eigenproblem, or outside the plane's Ω range);
+    /// and the runs of continued exponents redone densely after their check (docs/model.md
+    /// §5.3). Summed over the row's branches, as in a sweep's `stats`.
+    pub hill_continued: usize,
+    pub hill_runs_redone: usize,
 }
 
 /// The computed map.
@@ -275,6 +281,8 @@ fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
         extra_failures: Vec::new(),
         error: Some(e),
         points: 0,
+        hill_continued: 0,
+        hill_runs_redone: 0,
     };
     let main = match sweep(&m, &sc) {
         Ok(r) => r,
@@ -315,6 +323,8 @@ fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
         extra_failures,
         error: None,
         points: branches.iter().map(|r| r.points.len()).sum(),
+        hill_continued: branches.iter().map(|r| r.stats.hill_continued).sum(),
+        hill_runs_redone: branches.iter().map(|r| r.stats.hill_runs_redone).sum(),
     }
 }
 

@@ -258,6 +258,16 @@ fn map_writes_documented_outputs() {
     assert_eq!(total, 61 * 7);
     assert_eq!(json["grid"]["nx"], 61);
     assert!(json["failed_rows"].as_array().unwrap().is_empty());
+    // The stability work is counted: continued points among the branch points.
+    let (continued, points) = (
+        json["hill_continued"].as_u64().unwrap(),
+        json["branch_points"].as_u64().unwrap(),
+    );
+    assert!(
+        continued > 0 && continued <= points,
+        "{continued} of {points}"
+    );
+    assert!(json["hill_runs_redone"].as_u64().is_some());
     let png = std::fs::read(d.join("map.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let svg = std::fs::read_to_string(d.join("map.svg")).unwrap();

@@ -240,6 +240,20 @@ fn assert_continued_equals_dense(
     let dense = compute(model, &cfg);
     let mut kinds = std::collections::BTreeSet::new();
     for (a, b) in fast.rows.iter().zip(&dense.rows) {
+        // The fast path is taken, and counted; the dense map continues nothing.
+        assert!(
+            a.hill_continued > 0 && a.hill_continued <= a.points,
+            "row {}: {} of {} continued",
+            a.y,
+            a.hill_continued,
+            a.points
+        );
+        assert_eq!(
+            (b.hill_continued, b.hill_runs_redone),
+            (0, 0),
+            "row {}",
+            b.y
+        );
         assert_eq!(a.states, b.states, "labels of the row {}", a.y);
         assert_eq!(a.boundaries.len(), b.boundaries.len(), "row {}", a.y);
         for (x, y) in a.boundaries.iter().zip(&b.boundaries) {

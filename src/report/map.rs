@@ -151,6 +151,8 @@ pub struct MapSummary<'a> {
     extra_starts_per_row: usize,
     pub failed_rows: Vec<FailedRow>,
     branch_points: usize,
+    hill_continued: usize,
+    hill_runs_redone: usize,
     boundaries: usize,
     elapsed_ms: f64,
     threads: usize,
@@ -197,6 +199,8 @@ impl<'a> MapSummary<'a> {
                 })
                 .collect(),
             branch_points: m.rows.iter().map(|r| r.points).sum(),
+            hill_continued: m.rows.iter().map(|r| r.hill_continued).sum(),
+            hill_runs_redone: m.rows.iter().map(|r| r.hill_runs_redone).sum(),
             boundaries: m.rows.iter().map(|r| r.boundaries.len()).sum(),
             elapsed_ms,
             threads: rayon::current_num_threads(),
