@@ -166,7 +166,8 @@ impl NewtonWork {
     /// This thread's spare buffers if they have order `n`, else new ones.
     fn lent(n: usize) -> Self {
         let w = NEWTON.take();
-        if w.n == n && !w.newton.is_empty() {
+        // The order is 2H + 1 ≥ 1, so the empty default (n = 0) never matches.
+        if w.n == n {
             return w;
         }
         let zero = Complex64::new(0.0, 0.0);
