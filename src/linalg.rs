@@ -56,23 +56,34 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
     }
 }
 
-/// [`eliminate`] for one right-hand side at a fixed order N, on rows of N entries, so that no
-/// index needs a bounds check and the short loops unroll: the same operations in the same
-/// order (checked bit for bit against it in the tests).
+/// [`eliminate`] for one right-hand side at a fixed order N, on the real and imaginary parts
+/// held apart (so that a row update is plain vector arithmetic, without the shuffles that
+/// interleaved complex numbers need) and fixed-size rows (no bounds checks, short loops
+/// unrolled): the same operations in the same order, so the same solution to the bit
+/// (checked against it in the tests). `a` is left as it came in.
 #[inline(always)]
-fn eliminate_one<const N: usize>(a: &mut [Complex64], b: &mut [Complex64]) -> bool {
-    let (a, []) = a.as_chunks_mut::<N>() else {
+fn eliminate_one<const N: usize>(a: &[Complex64], b: &mut [Complex64]) -> bool {
+    let (rows, []) = a.as_chunks::<N>() else {
         unreachable!("solve_complex: a is not n × n")
     };
-    let (a, b): (&mut [[Complex64; N]; N], &mut [Complex64; N]) = match (a.try_into(), b.try_into())
-    {
-        (Ok(a), Ok(b)) => (a, b),
-        _ => unreachable!("solve_complex: a is not n × n or b not n × 1"),
-    };
+    if rows.len() != N || b.len() != N {
+        unreachable!("solve_complex: a is not n × n or b not n × 1");
+    }
+    let (mut re, mut im) = ([[0.0f64; N]; N], [[0.0f64; N]; N]);
+    for ((row, r), i) in rows.iter().zip(re.iter_mut()).zip(im.iter_mut()) {
+        for ((z, x), y) in row.iter().zip(r.iter_mut()).zip(i.iter_mut()) {
+            (*x, *y) = (z.re, z.im);
+        }
+    }
+    let (mut br, mut bi) = ([0.0f64; N], [0.0f64; N]);
+    for ((z, x), y) in b.iter().zip(br.iter_mut()).zip(bi.iter_mut()) {
+        (*x, *y) = (z.re, z.im);
+    }
     for k in 0..N {
-        let (mut p, mut best) = (k, a[k][k].norm_sqr());
-        for (r, row) in a.iter().enumerate().skip(k + 1) {
-            let v = row[k].norm_sqr();
+        // |a_rk|² as `norm_sqr` forms it.
+        let (mut p, mut best) = (k, re[k][k] * re[k][k] + im[k][k] * im[k][k]);
+        for r in k + 1..N {
+            let v = re[r][k] * re[r][k] + im[r][k] * im[r][k];
             if v > best {
                 (p, best) = (r, v);
             }
@@ -81,33 +92,47 @@ fn eliminate_one<const N: usize>(a: &mut [Complex64], b: &mut [Complex64]) -> bo
             return false;
         }
         if p != k {
-            a.swap(k, p);
-            b.swap(k, p);
+            re.swap(k, p);
+            im.swap(k, p);
+            br.swap(k, p);
+            bi.swap(k, p);
         }
-        let inv = a[k][k].conj() * (1.0 / best);
-        a[k][k] = inv;
-        let (top, rest) = a.split_at_mut(k + 1);
-        let pivot = &top[k];
-        let (b_top, b_rest) = b.split_at_mut(k + 1);
-        let bk = b_top[k];
-        for (row, br) in rest.iter_mut().zip(b_rest.iter_mut()) {
-            let f = row[k] * inv;
-            if f.re == 0.0 && f.im == 0.0 {
+        // inv = conj(a_kk)·(1/|a_kk|²), kept on the diagonal for the back substitution.
+        let q = 1.0 / best;
+        let (vr, vi) = (re[k][k] * q, -im[k][k] * q);
+        (re[k][k], im[k][k]) = (vr, vi);
+        let (re_top, re_rest) = re.split_at_mut(k + 1);
+        let (im_top, im_rest) = im.split_at_mut(k + 1);
+        let (pr, pi) = (&re_top[k], &im_top[k]);
+        let (bkr, bki) = (br[k], bi[k]);
+        for (j, (xr, xi)) in re_rest.iter_mut().zip(im_rest.iter_mut()).enumerate() {
+            // f = a_rk·inv; then row −= f·(pivot row), as complex products and differences.
+            let (fr, fi) = (xr[k] * vr - xi[k] * vi, xr[k] * vi + xi[k] * vr);
+            if fr == 0.0 && fi == 0.0 {
                 continue;
             }
             for c in k + 1..N {
-                row[c] -= f * pivot[c];
+                let (yr, yi) = (pr[c], pi[c]);
+                xr[c] -= fr * yr - fi * yi;
+                xi[c] -= fr * yi + fi * yr;
             }
-            *br -= f * bk;
+            let r = k + 1 + j;
+            br[r] -= fr * bkr - fi * bki;
+            bi[r] -= fr * bki + fi * bkr;
         }
     }
     for k in (0..N).rev() {
-        let inv = a[k][k];
-        let mut s = b[k];
+        let (mut sr, mut si) = (br[k], bi[k]);
         for c in k + 1..N {
-            s -= a[k][c] * b[c];
+            let (ar, ai) = (re[k][c], im[k][c]);
+            sr -= ar * br[c] - ai * bi[c];
+            si -= ar * bi[c] + ai * br[c];
         }
-        b[k] = s * inv;
+        let (vr, vi) = (re[k][k], im[k][k]);
+        (br[k], bi[k]) = (sr * vr - si * vi, sr * vi + si * vr);
+    }
+    for ((z, &x), &y) in b.iter_mut().zip(br.iter()).zip(bi.iter()) {
+        *z = Complex64::new(x, y);
     }
     b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
 }
