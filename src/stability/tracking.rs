@@ -549,6 +549,8 @@ pub struct Track {
     /// Position on the branch (arc length) and of the previous point of the continuation.
     at: f64,
     before: Option<f64>,
+    /// Ω of the point.
+    omega: f64,
 }
 
 impl Track {
@@ -562,6 +564,7 @@ impl Track {
             reach: f64::INFINITY,
             at,
             before: None,
+            omega: f64::NAN,
         }
     }
 
@@ -597,6 +600,29 @@ fn mirror_from(omega: f64, st: &StabilitySettings) -> f64 {
 /// Roots above this are dropped (their mirrors stand for them).
 fn drop_above(omega: f64, st: &StabilitySettings) -> f64 {
     (0.5 + 1.5 * st.edge_tol) * omega
+}
+
+/// Which copy `s0 + ikΩ` of its Floquet exponent a Hill eigenvalue with null vector `v` (real
+/// Fourier basis `[m, c1, s1, …]`) is: the mean harmonic −k of its vector, whose coefficient
+/// of `e^{ijΩτ}` is `(c_j − i·s_j)/2` and of `e^{−ijΩτ}` is `(c_j + i·s_j)/2` (the exponent's own
+/// frequency `s + ijΩ ≈ s0` carries the response). A copy moves by `ik·ΔΩ` when Ω changes.
+fn copy_shift(v: &[Complex64]) -> f64 {
+    let i = Complex64::i();
+    let (mut moment, mut total) = (0.0, v[0].norm_sqr());
+    for j in 1..=basis::harmonics_of(v.len()) {
+        let (c, s) = (v[2 * j - 1], v[2 * j]);
+        let (up, down) = (
+            ((c - i * s) * 0.5).norm_sqr(),
+            ((c + i * s) * 0.5).norm_sqr(),
+        );
+        moment += j as f64 * (up - down);
+        total += up + down;
+    }
+    if total > 0.0 {
+        -moment / total
+    } else {
+        0.0
+    }
 }
 
 /// The roots with the conjugates of the complex ones: the Hill eigenvalues of the strip.
@@ -712,12 +738,17 @@ pub fn start(
     if let Some(p) = previous {
         // The previous root of each root: the nearest previous eigenvalue, if it is close. Only
         // the predictor uses it; a wrong guess costs a rejected step, never a wrong result.
+        // The copies `s0 + ikΩ` move by `ik·ΔΩ`: the previous root is sought where the copy
+        // was (at low Ω a high-k copy moves by more than the copies' spacing in one step).
         let t = 2.0 * PI / omega;
         let prev = eigenvalues_of(&p.roots);
+        let d_omega = omega - p.omega;
         for r in &mut roots {
+            let k = r.v.as_ref().map_or(0.0, |v| copy_shift(v.v()));
+            let was = r.s - Complex64::new(0.0, k * d_omega);
             r.before = prev
                 .iter()
-                .map(|&q| ((q - r.s).norm(), q))
+                .map(|&q| ((q - was).norm(), q))
                 .min_by(|x, y| x.0.total_cmp(&y.0))
                 .filter(|(d, _)| d * t <= 1.0)
                 .map(|(_, q)| q);
@@ -730,6 +761,7 @@ pub fn start(
         reach: sel.reach,
         at,
         before: previous.map(|p| p.at),
+        omega,
     })
 }
 
@@ -1138,7 +1170,13 @@ pub fn step(
         .roots
         .iter()
         .map(|r| {
-            let mut g = r.s + (r.s - r.before.unwrap_or(r.s)) * ratio;
+            let mut g = match r.before {
+                Some(b) if ratio != 0.0 => r.s + (r.s - b) * ratio,
+                // No slope yet: the copy's own shift.
+                _ => r.v.as_ref().map_or(r.s, |v| {
+                    r.s + Complex64::new(0.0, copy_shift(v.v()) * (omega - prev.omega))
+                }),
+            };
             let mut v_step =
                 r.v.as_ref()
                     .and_then(NullVector::change)
@@ -1182,6 +1220,7 @@ pub fn step(
         reach,
         at,
         before: Some(prev.at),
+        omega,
     })
 }
 
@@ -1282,4 +1321,55 @@ pub fn same_exponents(a: &[Complex64], b: &[Complex64], tol: f64) -> bool {
             _ => false,
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Model;
+
+    /// With a time-invariant mesh stiffness (∂P/∂λ = k̄·I) the Hill eigenvalues are exact
+    /// copies `s0 + ikΩ` of the 2n exponents and each null vector lies on one harmonic, so
+    /// [`copy_shift`] must give an integer k for every eigenvalue, and the shifted-back values
+    /// `z − ikΩ` must collapse onto the 2n exponents themselves.
+    #[test]
+    fn copy_shift_is_the_copy_index_of_exact_copies() {
+        let s = Model::default().structure_reduced();
+        let (h, omega) = (3, 0.37);
+        let n = 2 * h + 1;
+        let dp = DMatrix::<f64>::identity(n, n) * 1.3;
+        let ch = Characteristic::new(&s, omega, &dp);
+        let eig = hill_eigenvalues(&s, omega, &dp).unwrap();
+        assert_eq!(eig.len(), hill_count(&s, n));
+        let mut bases: Vec<Complex64> = Vec::new();
+        for &z in &eig {
+            let v0 = ch.start_vector(z).unwrap();
+            let (root, v) = ch.refine(z, &v0).unwrap();
+            assert!(
+                (root - z).norm() <= 1e-9 * (1.0 + z.norm()),
+                "{z} refined to {root}"
+            );
+            let k = copy_shift(v.as_slice());
+            assert!(
+                (k - k.round()).abs() <= 1e-9,
+                "{z}: copy index {k} is not an integer"
+            );
+            assert!(k.abs() <= h as f64 + 1e-9);
+            let base = root - Complex64::new(0.0, k.round() * omega);
+            if !bases.iter().any(|b| (b - base).norm() <= 1e-8) {
+                bases.push(base);
+            }
+        }
+        assert_eq!(bases.len(), 2 * s.dofs(), "shifted back: {bases:?}");
+        // What is left are the exponents of the time-invariant system: the roots of its scalar
+        // characteristic function a(s) + b(s)·k̄ (the condensed mean-harmonic equation).
+        for b in &bases {
+            let (a, bb, da, db) = s.condensed_at(*b);
+            let slope = (da + db * 1.3).norm() * (1.0 + b.norm());
+            assert!(
+                (a + bb * 1.3).norm() <= 1e-9 * slope,
+                "{b} is not an exponent"
+            );
+        }
+    }
 }
