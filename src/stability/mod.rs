@@ -406,7 +406,8 @@ impl Stability {
         consistent: bool,
         skipped_copies: Option<usize>,
     ) -> Self {
-        let mut decoupled = Vec::new();
+        let count = s.decoupled.iter().map(|d| 2 * d.2).sum();
+        let mut decoupled = Vec::with_capacity(count);
         for &(k, c, mult) in &s.decoupled {
             // Roots of s² + c·s + k = 0.
             let disc = Complex64::new(c * c - 4.0 * k, 0.0).sqrt();

@@ -121,9 +121,11 @@ impl<T: Default> Spare<T> {
 thread_local! {
     static NEWTON_WORK: std::cell::Cell<Option<NewtonWork>> = const { std::cell::Cell::new(None) };
     static CLUSTER_WORK: std::cell::Cell<Option<ClusterWork>> = const { std::cell::Cell::new(None) };
+    static EIGENVALUE_WORK: std::cell::Cell<Option<Vec<Complex64>>> = const { std::cell::Cell::new(None) };
 }
 const NEWTON: Spare<NewtonWork> = Spare(&NEWTON_WORK);
 const CLUSTERS: Spare<ClusterWork> = Spare(&CLUSTER_WORK);
+const EIGENVALUES: Spare<Vec<Complex64>> = Spare(&EIGENVALUE_WORK);
 
 /// The bookkeeping of [`solve_roots`]: the guesses with the conjugates of the complex ones
 /// (guess index, conjugate?, value), their cluster labels, the members of one cluster, and
@@ -303,21 +305,23 @@ impl<'a> Characteristic<'a> {
         s0: Complex64,
         v0: &DVector<Complex64>,
     ) -> Option<(Complex64, DVector<Complex64>)> {
-        self.refine_to(s0, v0.as_slice(), None, false)
-            .map(|(s, v)| (s, DVector::from_vec(v)))
+        let mut v = vec![Complex64::new(0.0, 0.0); self.order()];
+        self.refine_to(s0, Some(v0.as_slice()), None, false, &mut v)
+            .map(|s| (s, DVector::from_vec(v)))
     }
 
     /// [`Self::refine`] from the predicted vector `v0 + ratio·dv` if `shift = (dv, ratio)`
     /// (formed in the workspace), stopping after a step below [`SPECTATOR_STEP`] if
-    /// `spectator`. The vector returned has room for its change to be appended
-    /// ([`NullVector`]).
+    /// `spectator`. The null vector is returned in `v` (n entries: a slot of the track's
+    /// [`Vectors`]), which also holds the start when `v0` is `None`; it is clobbered on failure.
     fn refine_to(
         &self,
         s0: Complex64,
-        v0: &[Complex64],
+        v0: Option<&[Complex64]>,
         shift: Option<(&[Complex64], f64)>,
         spectator: bool,
-    ) -> Option<(Complex64, Vec<Complex64>)> {
+        v: &mut [Complex64],
+    ) -> Option<Complex64> {
         let n = self.order();
         let mut guard = self.work.borrow_mut();
         let NewtonWork { newton, .. } = &mut *guard;
@@ -325,7 +329,7 @@ impl<'a> Characteristic<'a> {
         let (pv, rest) = rest.split_at_mut(n);
         let (dtv, rest) = rest.split_at_mut(n);
         let (m, step) = rest.split_at_mut((n + 1) * (n + 1));
-        u.copy_from_slice(v0);
+        u.copy_from_slice(v0.unwrap_or(v));
         if let Some((dv, ratio)) = shift {
             for (ur, &d) in u.iter_mut().zip(dv.iter()) {
                 *ur += d * ratio;
@@ -337,8 +341,7 @@ impl<'a> Characteristic<'a> {
         }
         let inv = 1.0 / norm;
         u.iter_mut().for_each(|z| *z *= inv);
-        let mut v = Vec::with_capacity(2 * n);
-        v.extend_from_slice(u);
+        v.copy_from_slice(u);
         let mut s = s0;
         let zero = Complex64::new(0.0, 0.0);
         let w = n + 1;
@@ -354,7 +357,7 @@ impl<'a> Characteristic<'a> {
                 *p = acc;
             }
             // T in place in the bordered matrix.
-            self.eval_into(s, m, w, Derivative::Applied(&v, pv, dtv));
+            self.eval_into(s, m, w, Derivative::Applied(v, pv, dtv));
             let mut uv = zero;
             for r in 0..n {
                 let mut tv = zero;
@@ -386,7 +389,7 @@ impl<'a> Characteristic<'a> {
             let quadratic_done =
                 last > 0.0 && d <= 0.1 * last && d * d * d <= 1e-12 * scale * last * last;
             if d <= 1e-9 * scale || quadratic_done || (spectator && d <= SPECTATOR_STEP * scale) {
-                return Some((s, v));
+                return Some(s);
             }
             last = d;
         }
@@ -444,8 +447,9 @@ fn abs(z: Complex64) -> f64 {
 #[derive(Clone, Debug)]
 struct Root {
     s: Complex64,
-    /// The null vector of `T(s)` and its change (`None` for roots found as part of a cluster,
-    /// where it is ill-determined; it is computed when the root is next continued on its own).
+    /// The null vector of `T(s)` and its change, in the track's [`Vectors`] (`None` for roots
+    /// found as part of a cluster, where it is ill-determined; it is computed when the root is
+    /// next continued on its own).
     v: Option<NullVector>,
     /// The root at the previous point of the continuation, for the linear predictor.
     before: Option<Complex64>,
@@ -458,46 +462,54 @@ struct Root {
     edge: bool,
 }
 
-/// A root's null vector v and, when known, its change Δv from the previous point, in one
-/// allocation (`data = [v, Δv]` or `[v]`, n each). Δv is for the predictor: Newton's method
+/// Where a root's null vector v (n entries) and, when known, its change Δv from the previous
+/// point (the next n) lie in the track's [`Vectors`]. Δv is for the predictor: Newton's method
 /// converges on (s, v) together, so a predicted s with the previous v would start it with an
 /// error of the order of the step.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 struct NullVector {
-    data: Vec<Complex64>,
+    at: usize,
     n: usize,
+    changed: bool,
 }
 
 impl NullVector {
-    /// A vector without its change.
-    fn new(v: Vec<Complex64>) -> Self {
-        let n = v.len();
-        NullVector { data: v, n }
+    fn v(self, vectors: &Vectors) -> &[Complex64] {
+        &vectors.0[self.at..self.at + self.n]
     }
 
-    fn v(&self) -> &[Complex64] {
-        &self.data[..self.n]
+    fn change(self, vectors: &Vectors) -> Option<&[Complex64]> {
+        self.changed
+            .then(|| &vectors.0[self.at + self.n..self.at + 2 * self.n])
+    }
+}
+
+/// The null vectors of a track's roots and their changes, in one allocation per point rather
+/// than one per root (see [`NullVector`]). Slots of roots that were dropped or failed stay
+/// unused.
+#[derive(Clone, Debug, Default)]
+struct Vectors(Vec<Complex64>);
+
+impl Vectors {
+    /// Room for `roots` roots of order n with their changes.
+    fn for_roots(roots: usize, n: usize) -> Self {
+        Vectors(Vec::with_capacity(2 * n * (roots + 2)))
     }
 
-    fn change(&self) -> Option<&[Complex64]> {
-        (self.data.len() == 2 * self.n).then(|| &self.data[self.n..])
+    /// A new slot of n entries (zero), for [`Characteristic::refine_to`] to fill.
+    fn slot(&mut self, n: usize) -> (usize, &mut [Complex64]) {
+        let at = self.0.len();
+        self.0.resize(at + n, Complex64::new(0.0, 0.0));
+        (at, &mut self.0[at..])
     }
 
-    /// The vector (without a change yet) with its change from `previous` appended.
-    fn changed_from(mut self, previous: &[Complex64]) -> Self {
-        debug_assert!(self.data.len() == self.n && previous.len() == self.n);
-        for k in 0..self.n {
-            let d = self.data[k] - previous[k];
-            self.data.push(d);
+    /// The vector of the last slot (at `at`) with its change from `previous` appended.
+    fn append_change(&mut self, at: usize, previous: &[Complex64]) {
+        debug_assert_eq!(self.0.len(), at + previous.len());
+        for (k, &p) in previous.iter().enumerate() {
+            let d = self.0[at + k] - p;
+            self.0.push(d);
         }
-        self
-    }
-
-    /// The vector (without a change yet) with the change `dv` appended.
-    fn with_change(mut self, dv: &[Complex64]) -> Self {
-        debug_assert!(self.data.len() == self.n && dv.len() == self.n);
-        self.data.extend_from_slice(dv);
-        self
     }
 }
 
@@ -543,6 +555,8 @@ pub struct Track {
     /// the extended strip, with a margin). Empty when the exponents cannot be continued from
     /// this point (the next point is then computed densely).
     roots: Vec<Root>,
+    /// The roots' null vectors.
+    vectors: Vectors,
     coverage: Coverage,
     /// The largest |Im s| the selection examined (infinite when not known).
     reach: f64,
@@ -560,6 +574,7 @@ impl Track {
         Track {
             stability,
             roots: Vec::new(),
+            vectors: Vectors::default(),
             coverage: Coverage::Strip,
             reach: f64::INFINITY,
             at,
@@ -628,13 +643,19 @@ fn copy_shift(v: &[Complex64]) -> f64 {
 /// The roots with the conjugates of the complex ones: the Hill eigenvalues of the strip.
 fn eigenvalues_of(roots: &[Root]) -> Vec<Complex64> {
     let mut out = Vec::with_capacity(2 * roots.len());
+    eigenvalues_into(roots, &mut out);
+    out
+}
+
+/// [`eigenvalues_of`] into `out` (cleared first).
+fn eigenvalues_into(roots: &[Root], out: &mut Vec<Complex64>) {
+    out.clear();
     for r in roots {
         out.push(r.s);
         if r.s.im != 0.0 {
             out.push(r.s.conj());
         }
     }
-    out
 }
 
 /// No two eigenvalues (the roots and their conjugates) closer than `DISTINCT/T`, or
@@ -681,12 +702,15 @@ fn selection_of(
     if !distinct(roots, omega) {
         return None;
     }
-    let mut eig = eigenvalues_of(roots);
+    // The eigenvalues in this thread's spare buffer (the selection sorts them in place).
+    let mut eig = EIGENVALUES.take();
+    eigenvalues_into(roots, &mut eig);
     let complete = match coverage {
         Coverage::Strip => true,
         Coverage::All => eig.len() == hill_count(s, order),
     };
     let sel = select(&mut eig, omega, 2 * s.dofs(), st);
+    EIGENVALUES.give_back(eig);
     let reach = match coverage {
         Coverage::Strip => strip_limit(omega, st),
         Coverage::All => f64::INFINITY,
@@ -729,11 +753,11 @@ pub fn start(
     } else {
         (eig.len() <= WHOLE_FALLBACK_MAX).then_some(Coverage::All)
     };
-    let mut roots = match coverage {
+    let (mut roots, vectors) = match coverage {
         Some(c) if st.track && sel.consistent => {
             roots_of(&eig, &stability, c, s, omega, dp, st).unwrap_or_default()
         }
-        _ => Vec::new(),
+        _ => Default::default(),
     };
     if let Some(p) = previous {
         // The previous root of each root: the nearest previous eigenvalue, if it is close. Only
@@ -744,7 +768,7 @@ pub fn start(
         let prev = eigenvalues_of(&p.roots);
         let d_omega = omega - p.omega;
         for r in &mut roots {
-            let k = r.v.as_ref().map_or(0.0, |v| copy_shift(v.v()));
+            let k = r.v.map_or(0.0, |v| copy_shift(v.v(&vectors)));
             let was = r.s - Complex64::new(0.0, k * d_omega);
             r.before = prev
                 .iter()
@@ -757,6 +781,7 @@ pub fn start(
     Ok(Track {
         stability,
         roots,
+        vectors,
         coverage: coverage.unwrap_or(Coverage::Strip),
         reach: sel.reach,
         at,
@@ -776,7 +801,7 @@ fn roots_of(
     omega: f64,
     dp: &DMatrix<f64>,
     st: &StabilitySettings,
-) -> Option<Vec<Root>> {
+) -> Option<(Vec<Root>, Vectors)> {
     let ch = Characteristic::new(s, omega, dp);
     let kept: Vec<Complex64> = eig
         .iter()
@@ -800,7 +825,8 @@ fn roots_of(
             edge,
         })
         .collect();
-    let mut roots = solve_roots(&ch, &guesses, omega)?;
+    let mut vectors = Vectors::for_roots(guesses.len(), ch.order());
+    let mut roots = solve_roots(&ch, &guesses, omega, &mut vectors)?;
     let s_all: Vec<Complex64> = roots.iter().map(|r| r.s).collect();
     for (r, e) in roots.iter_mut().zip(own_mirrors(&s_all, omega)) {
         r.edge = e;
@@ -814,7 +840,7 @@ fn roots_of(
     (found
         && again.stable == dense.stable
         && same_exponents(&again.exponents, &dense.exponents, 1e-7))
-    .then_some(roots)
+    .then_some((roots, vectors))
 }
 
 /// A starting point for one root: the predicted position, the previous root (tried if Newton
@@ -837,9 +863,14 @@ struct Guess<'a> {
 /// method for one root converges slowly or to the neighbour. The others are refined one by one.
 /// `None` when a root is not found. About 130 lines: the cluster grouping, the Aberth solve and
 /// the one-by-one refinement share the guess bookkeeping.
-fn solve_roots(ch: &Characteristic, guesses: &[Guess], omega: f64) -> Option<Vec<Root>> {
+fn solve_roots(
+    ch: &Characteristic,
+    guesses: &[Guess],
+    omega: f64,
+    vectors: &mut Vectors,
+) -> Option<Vec<Root>> {
     let mut work = CLUSTERS.take();
-    let roots = solve_roots_in(&mut work, ch, guesses, omega);
+    let roots = solve_roots_in(&mut work, ch, guesses, omega, vectors);
     CLUSTERS.give_back(work);
     roots
 }
@@ -850,6 +881,7 @@ fn solve_roots_in(
     ch: &Characteristic,
     guesses: &[Guess],
     omega: f64,
+    vectors: &mut Vectors,
 ) -> Option<Vec<Root>> {
     let t = 2.0 * PI / omega;
     let ClusterWork {
@@ -884,7 +916,9 @@ fn solve_roots_in(
     // A root that Newton's method does not find on its own is usually at a coalescence that the
     // step jumped into (a pair that split into two reals, or the reverse): it is solved again
     // together with its nearest neighbour, a few times at most.
+    let unused = vectors.0.len();
     'attempt: for _ in 0..4 {
+        vectors.0.truncate(unused);
         let mut roots = Vec::with_capacity(guesses.len() + 1);
         done.clear();
         done.resize(pts.len(), false);
@@ -901,7 +935,7 @@ fn solve_roots_in(
                 continue;
             }
             if members.len() == 1 {
-                if let Some(r) = isolated(ch, &guesses[pts[k].0], omega) {
+                if let Some(r) = isolated(ch, &guesses[pts[k].0], omega, vectors) {
                     roots.push(r);
                     continue;
                 }
@@ -1084,7 +1118,7 @@ fn aberth(ch: &Characteristic, z: &mut [Complex64], mode: Mode) -> bool {
 
 /// One root on its own: bordered Newton from the prediction, or from the previous root if that
 /// fails; a complex root must stay off the real axis and a real one on it.
-fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
+fn isolated(ch: &Characteristic, g: &Guess, omega: f64, vectors: &mut Vectors) -> Option<Root> {
     let real = g.s.im == 0.0;
     let fresh;
     let v0 = match g.v {
@@ -1095,11 +1129,15 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
         }
     };
     let shift = g.v.and(g.v_step).filter(|&(_, ratio)| ratio != 0.0);
-    let (root, v) = ch.refine_to(g.s, v0, shift, g.spectator).or_else(|| {
-        (g.back != g.s)
-            .then(|| ch.refine_to(g.back, v0, None, g.spectator))
-            .flatten()
-    })?;
+    let n = ch.order();
+    let (at, v) = vectors.slot(n);
+    let root = ch
+        .refine_to(g.s, Some(v0), shift, g.spectator, v)
+        .or_else(|| {
+            (g.back != g.s)
+                .then(|| ch.refine_to(g.back, Some(v0), None, g.spectator, v))
+                .flatten()
+        })?;
     // A jump to a copy shifted by iΩ (half the spacing of the copies) is not a continuation.
     // A landing on another eigenvalue of the strip duplicates it (`distinct`), and one on an
     // eigenvalue beyond the strip, whose mirror is in the set already, leaves a multiplier
@@ -1109,31 +1147,33 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64) -> Option<Root> {
         return None;
     }
     let on_axis = root.im.abs() <= 1e-9 * (1.0 + abs(root));
-    let (s, v, before, v_step) = match (real, on_axis) {
-        (true, true) => (Complex64::new(root.re, 0.0), v, g.back, true),
+    let (s, before, v_step) = match (real, on_axis) {
+        (true, true) => (Complex64::new(root.re, 0.0), g.back, true),
         // A real root leaving the axis or a complex one reaching it, while no neighbour is
         // close enough for a cluster: not a continuation.
         (true, false) | (false, true) => return None,
         // A pair that crossed the real axis: its upper member is now the conjugate.
         (false, false) if root.im < 0.0 => {
-            let mut v = v;
             v.iter_mut().for_each(|z| *z = z.conj());
-            (root.conj(), v, g.back.conj(), false)
+            (root.conj(), g.back.conj(), false)
         }
-        (false, false) => (root, v, g.back, true),
+        (false, false) => (root, g.back, true),
     };
     // A root keeps its band-edge role: one arriving at the edge alone may have left a partner
     // behind (see [`Root::edge`]), and a band-edge root leaves the edge only with its partner.
     if on_edge(s, omega) != g.edge {
         return None;
     }
-    let mut v = NullVector::new(v);
-    if let (Some(p), true) = (g.v, v_step) {
-        v = v.changed_from(p);
-    }
+    let changed = match (g.v, v_step) {
+        (Some(p), true) => {
+            vectors.append_change(at, p);
+            true
+        }
+        _ => false,
+    };
     Some(Root {
         s,
-        v: Some(v),
+        v: Some(NullVector { at, n, changed }),
         before: Some(before),
         coarse: g.spectator,
         edge: g.edge,
@@ -1173,13 +1213,13 @@ pub fn step(
             let mut g = match r.before {
                 Some(b) if ratio != 0.0 => r.s + (r.s - b) * ratio,
                 // No slope yet: the copy's own shift.
-                _ => r.v.as_ref().map_or(r.s, |v| {
-                    r.s + Complex64::new(0.0, copy_shift(v.v()) * (omega - prev.omega))
+                _ => r.v.map_or(r.s, |v| {
+                    let k = copy_shift(v.v(&prev.vectors));
+                    r.s + Complex64::new(0.0, k * (omega - prev.omega))
                 }),
             };
             let mut v_step =
-                r.v.as_ref()
-                    .and_then(NullVector::change)
+                r.v.and_then(|v| v.change(&prev.vectors))
                     .map(|d| (d, ratio));
             if r.s.im == 0.0 {
                 g.im = 0.0;
@@ -1191,17 +1231,18 @@ pub fn step(
             Guess {
                 s: g,
                 back: r.s,
-                v: r.v.as_ref().map(NullVector::v),
+                v: r.v.map(|v| v.v(&prev.vectors)),
                 v_step,
                 spectator: r.s.im.abs() > watch && !near_edge(r.s),
                 edge: r.edge,
             }
         })
         .collect();
-    let mut roots = solve_roots(&ch, &guesses, omega)?;
+    let mut vectors = Vectors::for_roots(guesses.len(), ch.order());
+    let mut roots = solve_roots(&ch, &guesses, omega, &mut vectors)?;
     let strip = prev.coverage == Coverage::Strip;
     if strip {
-        add_mirrors(&ch, &mut roots, omega, st)?;
+        add_mirrors(&ch, &mut roots, &mut vectors, omega, st)?;
         let limit = drop_above(omega, st);
         roots.retain(|r| r.s.im <= limit);
     }
@@ -1210,12 +1251,13 @@ pub fn step(
     // selection made again, so that it depends on fully refined roots only.
     let within = |r: &Root| r.s.im.abs() <= reach + 1e-3 * omega || near_edge(r.s);
     if roots.iter().any(|r| r.coarse && within(r)) {
-        refine_spectators(&ch, &mut roots, omega)?;
+        refine_spectators(&ch, &mut roots, &mut vectors, omega)?;
         (stability, reach) = selection_of(s, &roots, prev.coverage, omega, ch.order(), st)?;
     }
     Some(Track {
         stability,
         roots,
+        vectors,
         coverage: prev.coverage,
         reach,
         at,
@@ -1230,6 +1272,7 @@ pub fn step(
 fn add_mirrors(
     ch: &Characteristic,
     roots: &mut Vec<Root>,
+    vectors: &mut Vectors,
     omega: f64,
     st: &StabilitySettings,
 ) -> Option<()> {
@@ -1254,7 +1297,9 @@ fn add_mirrors(
             continue;
         }
         let v0 = ch.start_vector(g)?;
-        let (m, v) = ch.refine_to(g, v0.as_slice(), None, false)?;
+        let n = ch.order();
+        let (at, v) = vectors.slot(n);
+        let m = ch.refine_to(g, Some(v0.as_slice()), None, false, v)?;
         // Not z itself, near the mirror point, and not a band-edge root (those come in pairs).
         if (m - z).norm() <= 1e-9 * (1.0 + z.norm())
             || (m - g).norm() * t > MIRROR_TOL
@@ -1265,7 +1310,11 @@ fn add_mirrors(
         }
         roots.push(Root {
             s: m,
-            v: Some(NullVector::new(v)),
+            v: Some(NullVector {
+                at,
+                n,
+                changed: false,
+            }),
             before: None,
             coarse: false,
             edge: false,
@@ -1274,12 +1323,19 @@ fn add_mirrors(
     Some(())
 }
 
-/// Every spectator refined fully from where it stands; `None` if one moves to another root or
+/// Every spectator refined fully from where it stands (its vector refined in place; the change
+/// from the previous point stays the predictor's); `None` if one moves to another root or
 /// across the real axis.
-fn refine_spectators(ch: &Characteristic, roots: &mut [Root], omega: f64) -> Option<()> {
+fn refine_spectators(
+    ch: &Characteristic,
+    roots: &mut [Root],
+    vectors: &mut Vectors,
+    omega: f64,
+) -> Option<()> {
     let t = 2.0 * PI / omega;
     for r in roots.iter_mut().filter(|r| r.coarse) {
-        let (z, v) = ch.refine_to(r.s, r.v.as_ref()?.v(), None, false)?;
+        let nv = r.v?;
+        let z = ch.refine_to(r.s, None, None, false, &mut vectors.0[nv.at..nv.at + nv.n])?;
         let on_axis = z.im.abs() <= 1e-9 * (1.0 + z.norm());
         if (z - r.s).norm() * t > CLUSTER || on_axis != (r.s.im == 0.0) {
             return None;
@@ -1289,12 +1345,6 @@ fn refine_spectators(ch: &Characteristic, roots: &mut [Root], omega: f64) -> Opt
         } else {
             z
         };
-        // The change from the previous point stays the predictor's.
-        let mut fresh = NullVector::new(v);
-        if let Some(d) = r.v.as_ref().and_then(NullVector::change) {
-            fresh = fresh.with_change(d);
-        }
-        r.v = Some(fresh);
         r.coarse = false;
     }
     Some(())

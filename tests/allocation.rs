@@ -1,0 +1,85 @@
+//! Issue 16: no allocation in the per-point hot loops of the continuation, the condensation,
+//! the forcing and the stability. A counting allocator around whole sweeps: what a branch
+//! point allocates is its own storage (the point, its exponents, the continued roots and their
+//! null vectors in one buffer, a few per-step lists), a constant per point, while the work per
+//! point is tens of Newton iterations (corrector, continued exponents) and harmonic
+//! evaluations — an allocation in any of those loops would multiply the count. This file holds
+//! one test, so that no other test allocates while it counts.
+
+mod common;
+use gearopt::hbm::Form;
+use gearopt::response::{sweep, SweepConfig};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator unchanged; only counts the calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, size) }
+    }
+}
+
+#[global_allocator]
+static COUNTING: Counting = Counting;
+
+/// Allocations per branch point of one sweep (after a first run, which sizes the threads'
+/// reusable buffers), with the corrector and evaluation counts per point for the message.
+fn per_point(model: &gearopt::model::Model, cfg: &SweepConfig) -> (f64, f64, f64) {
+    sweep(model, cfg).expect("sweep");
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let r = sweep(model, cfg).expect("sweep");
+    let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let pts = r.stats.points as f64;
+    (
+        n as f64 / pts,
+        r.stats.corrector_iterations as f64 / pts,
+        r.stats.evaluations as f64 / pts,
+    )
+}
+
+#[test]
+fn allocations_per_branch_point_are_a_small_constant() {
+    let p = common::paper();
+    // The paper's sweep (first order and AFT H = 5) and a row of the b-plane map (first
+    // order, the map's coarser steps), each with stability at every point. Measured on
+    // 2026-12-20: 23.0, 31.3 and 22.4 per point (the bounds leave ≈ 8 % for the threads'
+    // buffers, which depend on the scheduling); before the null vectors shared one buffer
+    // per point, a row took 30.
+    let mut cases: Vec<(&str, SweepConfig, f64)> = Vec::new();
+    cases.push(("paper, first order", p.sweep.clone(), 25.0));
+    let mut aft = p.sweep.clone();
+    aft.form = Form::Aft {
+        harmonics: 5,
+        samples: Form::default_samples(5),
+    };
+    cases.push(("paper, AFT H = 5", aft, 34.0));
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_b.toml");
+    let b = gearopt::config::load_problem(&path, &[]).expect("plane_b.toml");
+    let row = b.map.as_ref().expect("map plane").row_sweep();
+    cases.push(("b-plane map row at b = 1", row, 24.5));
+    for (name, cfg, bound) in cases {
+        let model = if name.starts_with("b-plane") {
+            &b.model
+        } else {
+            &p.model
+        };
+        let (allocs, corrector, evaluations) = per_point(model, &cfg);
+        eprintln!("{name}: {allocs:.1} allocations, {corrector:.1} corrector iterations, {evaluations:.1} evaluations per point");
+        assert!(
+            allocs <= bound,
+            "{name}: {allocs:.1} allocations per branch point (bound {bound}); \
+             {corrector:.1} corrector iterations and {evaluations:.1} evaluations per point"
+        );
+    }
+}
