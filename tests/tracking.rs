@@ -252,3 +252,31 @@ fn streamed_analysis_equals_the_analysis_after_the_trace() {
         );
     }
 }
+
+/// A row of the b-plane map at AFT H = 5 (the map's coarser steps): below Ω ≈ 0.26 the
+/// selection reaches outside the strip and the whole set of 44 eigenvalues is continued, its
+/// copies s0 + ikΩ moving by k·ΔΩ (up to 5× the step) in one step, and where the selection fits
+/// the strip again the set narrows to the strip. Continued = dense at every point, and the
+/// low-Ω points are continued, not recomputed densely (the copy-index predictor).
+#[test]
+fn continued_exponents_equal_the_dense_ones_on_an_aft_map_row() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_b.toml");
+    let b = gearopt::config::load_problem(&path, &[]).expect("plane_b.toml");
+    let mut cfg = b.map.as_ref().expect("map plane").row_sweep();
+    cfg.form = aft(5);
+    cfg.omega_max = 0.5;
+    compare_sweeps(&b.model, cfg.clone());
+    let r = sweep(&b.model, &cfg).unwrap();
+    let low: Vec<_> = r.points.iter().filter(|q| q.omega() < 0.26).collect();
+    let continued = low
+        .iter()
+        .filter(|q| q.stability.skipped_copies.is_none())
+        .count();
+    // The first point is the run's dense anchor; measured: 69 of 70 continued (without the
+    // copy-index predictor 64: a dense restart after each of the low-Ω steps).
+    eprintln!(
+        "{continued} of {} points below Ω = 0.26 continued",
+        low.len()
+    );
+    assert!(low.len() - continued <= 2, "{continued} of {}", low.len());
+}

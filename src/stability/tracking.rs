@@ -40,7 +40,11 @@
 //! by the count 2·n·(2H+1). With H = 1 the selection at low Ω reaches eigenvalues far outside
 //! the strip, which the strip could not continue. Roots of a whole set beyond the selection's
 //! reach are *spectators*, refined only until they are surely continuous, and fully (with the
-//! selection made again) when they come within reach.
+//! selection made again) when they come within reach. Larger problems (up to
+//! [`WHOLE_FALLBACK_MAX`]) are continued whole where the strip cannot hold the selection, and
+//! go back to the strip (its part of the complete set) once the selection fits in it again.
+//! The predictor moves each copy `s0 + ikΩ` by `ik·ΔΩ` where a root has no slope yet, k read
+//! from its null vector ([`copy_shift`]).
 //!
 //! Otherwise the caller falls back to the dense computation, which also starts every run of
 //! points and is compared with the continued set at the end of each run ([`same_exponents`]).
@@ -1254,16 +1258,55 @@ pub fn step(
         refine_spectators(&ch, &mut roots, &mut vectors, omega)?;
         (stability, reach) = selection_of(s, &roots, prev.coverage, omega, ch.order(), st)?;
     }
+    // A whole set taken over where the strip could not hold the selection (the fallback, not a
+    // small problem) goes back to the strip once the selection fits in it again, with a margin
+    // against going back and forth: the strip's part of a complete set is the strip complete,
+    // and a few of its roots (AFT H = 5 at low Ω: about 3 of 22).
+    let mut coverage = prev.coverage;
+    if coverage == Coverage::All
+        && hill_count(s, ch.order()) > WHOLE_MAX
+        && reach <= (0.5 - st.edge_tol) * omega
+    {
+        if let Some((kept, narrow, r)) = strip_of(&ch, s, &roots, &mut vectors, &stability, st) {
+            (roots, stability, reach, coverage) = (kept, narrow, r, Coverage::Strip);
+        }
+    }
     Some(Track {
         stability,
         roots,
         vectors,
-        coverage: prev.coverage,
+        coverage,
         reach,
         at,
         before: Some(prev.at),
         omega,
     })
+}
+
+/// The strip's part of a complete whole set `roots` (spectators among them refined fully,
+/// band-edge roots recognised as a dense start does), if the selection on it is the whole
+/// set's `whole`.
+fn strip_of(
+    ch: &Characteristic,
+    s: &Structure,
+    roots: &[Root],
+    vectors: &mut Vectors,
+    whole: &Stability,
+    st: &StabilitySettings,
+) -> Option<(Vec<Root>, Stability, f64)> {
+    let omega = ch.omega;
+    let limit = drop_above(omega, st);
+    let mut kept: Vec<Root> = roots.iter().filter(|r| r.s.im <= limit).cloned().collect();
+    if kept.iter().any(|r| r.coarse) {
+        refine_spectators(ch, &mut kept, vectors, omega)?;
+    }
+    let at: Vec<Complex64> = kept.iter().map(|r| r.s).collect();
+    for (r, e) in kept.iter_mut().zip(own_mirrors(&at, omega)) {
+        r.edge = e;
+    }
+    let (narrow, reach) = selection_of(s, &kept, Coverage::Strip, omega, ch.order(), st)?;
+    (narrow.stable == whole.stable && same_exponents(&narrow.exponents, &whole.exponents, 1e-12))
+        .then_some((kept, narrow, reach))
 }
 
 /// The mirrors `conj(s) + iΩ` of the strip's roots near the band edge: the eigenvalues entering
