@@ -1267,7 +1267,7 @@ pub fn step(
         && hill_count(s, ch.order()) > WHOLE_MAX
         && reach <= (0.5 - st.edge_tol) * omega
     {
-        if let Some((kept, narrow, r)) = strip_of(&ch, s, &roots, &mut vectors, &stability, st) {
+        if let Some((kept, narrow, r)) = strip_of(&ch, s, &roots, &stability, st) {
             (roots, stability, reach, coverage) = (kept, narrow, r, Coverage::Strip);
         }
     }
@@ -1283,14 +1283,14 @@ pub fn step(
     })
 }
 
-/// The strip's part of a complete whole set `roots` (spectators among them refined fully,
-/// band-edge roots recognised as a dense start does), if the selection on it is the whole
-/// set's `whole`.
+/// The strip's part of a complete whole set `roots` (band-edge roots recognised as a dense
+/// start does), if all of it is fully refined and the selection on it is the whole set's
+/// `whole`. (A spectator lies beyond the selection's reach by Ω/2 and off the band edge, so
+/// none is in the strip when the selection fits in it; the test is a guard.)
 fn strip_of(
     ch: &Characteristic,
     s: &Structure,
     roots: &[Root],
-    vectors: &mut Vectors,
     whole: &Stability,
     st: &StabilitySettings,
 ) -> Option<(Vec<Root>, Stability, f64)> {
@@ -1298,7 +1298,7 @@ fn strip_of(
     let limit = drop_above(omega, st);
     let mut kept: Vec<Root> = roots.iter().filter(|r| r.s.im <= limit).cloned().collect();
     if kept.iter().any(|r| r.coarse) {
-        refine_spectators(ch, &mut kept, vectors, omega)?;
+        return None;
     }
     let at: Vec<Complex64> = kept.iter().map(|r| r.s).collect();
     for (r, e) in kept.iter_mut().zip(own_mirrors(&at, omega)) {
