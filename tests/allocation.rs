@@ -56,24 +56,20 @@ fn allocations_per_branch_point_are_a_small_constant() {
     // 2026-12-20: 23.0, 31.3 and 22.4 per point (the bounds leave ≈ 8 % for the threads'
     // buffers, which depend on the scheduling); before the null vectors shared one buffer
     // per point, a row took 30.
-    let mut cases: Vec<(&str, SweepConfig, f64)> = Vec::new();
-    cases.push(("paper, first order", p.sweep.clone(), 25.0));
     let mut aft = p.sweep.clone();
     aft.form = Form::Aft {
         harmonics: 5,
         samples: Form::default_samples(5),
     };
-    cases.push(("paper, AFT H = 5", aft, 34.0));
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_b.toml");
     let b = gearopt::config::load_problem(&path, &[]).expect("plane_b.toml");
     let row = b.map.as_ref().expect("map plane").row_sweep();
-    cases.push(("b-plane map row at b = 1", row, 24.5));
-    for (name, cfg, bound) in cases {
-        let model = if name.starts_with("b-plane") {
-            &b.model
-        } else {
-            &p.model
-        };
+    let cases = [
+        ("paper, first order", &p.model, p.sweep.clone(), 25.0),
+        ("paper, AFT H = 5", &p.model, aft, 34.0),
+        ("b-plane map row at b = 1", &b.model, row, 24.5),
+    ];
+    for (name, model, cfg, bound) in cases {
         let (allocs, corrector, evaluations) = per_point(model, &cfg);
         eprintln!("{name}: {allocs:.1} allocations, {corrector:.1} corrector iterations, {evaluations:.1} evaluations per point");
         assert!(

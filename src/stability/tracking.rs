@@ -541,6 +541,14 @@ fn own_mirrors(roots: &[Complex64], omega: f64) -> Vec<bool> {
         .collect()
 }
 
+/// The band-edge roots of a complete set marked as such: those without a distinct mirror.
+fn mark_band_edge(roots: &mut [Root], omega: f64) {
+    let at: Vec<Complex64> = roots.iter().map(|r| r.s).collect();
+    for (r, e) in roots.iter_mut().zip(own_mirrors(&at, omega)) {
+        r.edge = e;
+    }
+}
+
 /// Which Hill eigenvalues a [`Track`] continues.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Coverage {
@@ -831,10 +839,7 @@ fn roots_of(
         .collect();
     let mut vectors = Vectors::for_roots(guesses.len(), ch.order());
     let mut roots = solve_roots(&ch, &guesses, omega, &mut vectors)?;
-    let s_all: Vec<Complex64> = roots.iter().map(|r| r.s).collect();
-    for (r, e) in roots.iter_mut().zip(own_mirrors(&s_all, omega)) {
-        r.edge = e;
-    }
+    mark_band_edge(&mut roots, omega);
     // Every root of T must be an eigenvalue the dense computation found.
     let found = roots.iter().all(|r| {
         eig.iter()
@@ -1300,10 +1305,7 @@ fn strip_of(
     if kept.iter().any(|r| r.coarse) {
         return None;
     }
-    let at: Vec<Complex64> = kept.iter().map(|r| r.s).collect();
-    for (r, e) in kept.iter_mut().zip(own_mirrors(&at, omega)) {
-        r.edge = e;
-    }
+    mark_band_edge(&mut kept, omega);
     let (narrow, reach) = selection_of(s, &kept, Coverage::Strip, omega, ch.order(), st)?;
     (narrow.stable == whole.stable && same_exponents(&narrow.exponents, &whole.exponents, 1e-12))
         .then_some((kept, narrow, reach))
