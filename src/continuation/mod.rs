@@ -9,7 +9,7 @@
 mod locate;
 mod stepper;
 
-pub use locate::locate_event;
+pub use locate::{locate_event, Creases};
 pub use stepper::Tracer;
 
 use crate::solver::{solve, SolveError, SolverSettings};

@@ -148,6 +148,14 @@ impl MeshForce for AftMesh {
         let hi = refine_extremum(lam, imax as f64 * dt, dt, 1.0);
         (lo.min(self.lam_t[imin]), hi.max(self.lam_t[imax]))
     }
+
+    /// |λ(θ_k)| − b at every sample: the contact slope f′ of a sample, and with it the
+    /// Jacobian, changes where one of these changes sign.
+    fn creases(&mut self, lam: &[f64], out: &mut Vec<f64>) {
+        self.synthesize(lam);
+        out.clear();
+        out.extend(self.lam_t.iter().map(|l| l.abs() - self.b));
+    }
 }
 
 /// Newton on dλ/dθ = 0 from the best sample, kept inside ±one sample spacing; returns the

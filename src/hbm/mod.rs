@@ -29,6 +29,12 @@ pub trait MeshForce {
     fn eval(&mut self, lam: &[f64], p: &mut [f64], jac: Option<&mut DMatrix<f64>>);
     /// Minimum and maximum of λ over one period (docs/model.md §6).
     fn lambda_extremes(&mut self, lam: &[f64]) -> (f64, f64);
+    /// The crease functions of the residual at `lam` (docs/model.md §4.5): smooth functions
+    /// whose sign changes are the only places where the Jacobian jumps. Empty for a residual
+    /// with a continuous Jacobian.
+    fn creases(&mut self, _lam: &[f64], out: &mut Vec<f64>) {
+        out.clear();
+    }
 }
 
 /// Which harmonic-balance form to use (problem-file `sweep.method`, `sweep.harmonics`,
@@ -148,6 +154,12 @@ impl MeshForce for Mesh {
         match self {
             Mesh::Df(m) => m.lambda_extremes(lam),
             Mesh::Aft(m) => m.lambda_extremes(lam),
+        }
+    }
+    fn creases(&mut self, lam: &[f64], out: &mut Vec<f64>) {
+        match self {
+            Mesh::Df(m) => m.creases(lam, out),
+            Mesh::Aft(m) => m.creases(lam, out),
         }
     }
 }
@@ -376,6 +388,11 @@ impl Hbm {
     /// λ min and max over a period.
     pub fn lambda_extremes(&mut self, lam: &[f64]) -> (f64, f64) {
         self.mesh.lambda_extremes(lam)
+    }
+
+    /// The crease functions of the residual at `lam` ([`MeshForce::creases`]).
+    pub fn creases(&mut self, lam: &[f64], out: &mut Vec<f64>) {
+        self.mesh.creases(lam, out)
     }
 
     /// Harmonic coefficients of all seven coordinates (order of [`COORDINATES`]) recovered

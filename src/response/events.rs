@@ -115,6 +115,8 @@ pub(super) fn events_between(
         // Stability changes are located on the exponents continued from a.
         let stability_change = matches!(ev, Event::Bifurcation(_));
         let mut chain: Option<Track> = None;
+        // The exponents jump where an AFT sample enters or leaves contact (§4.5).
+        let mut creases = |s: &mut Hbm, q: &Point, out: &mut Vec<f64>| s.creases(q.x(), out);
         let located = continuation::locate_event(
             sys,
             &a.point,
@@ -127,6 +129,7 @@ pub(super) fn events_between(
                     graze_value(ev, lmin, lmax, s.model().b)
                 }
             },
+            stability_change.then_some(&mut creases as continuation::Creases<'_, Hbm>),
             &cfg.solver,
             cfg.continuation.locate_tol,
         );
