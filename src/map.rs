@@ -14,7 +14,8 @@ use crate::hbm::Hbm;
 use crate::impact::{Impact, State};
 use crate::model::{Model, Param, RangeError};
 use crate::response::{
-    segment_at, segment_stable, state_at, sweep, sweep_from, Event, FrequencyResponse, SweepConfig,
+    segment_at, segment_stable, state_at, sweep, sweep_from, sweep_sharing, Event,
+    FrequencyResponse, SweepConfig,
 };
 use serde::Serialize;
 
@@ -62,6 +63,10 @@ pub struct MapConfig {
     /// plane's): the branch then starts where the solution is unique, and only its part over
     /// the plane is analysed.
     pub trace_range: Option<(f64, f64)>,
+    /// On a b plane, share the main branch of the largest b with every row whose back flank it
+    /// stays clear of, instead of tracing the same branch again (`map.shift_rows`,
+    /// docs/model.md §7.1).
+    pub shift_rows: bool,
 }
 
 impl MapConfig {
@@ -204,6 +209,10 @@ pub struct Row {
     /// §5.3). Summed over the row's branches, as in a sweep's `stats`.
     pub hill_continued: usize,
     pub hill_runs_redone: usize,
+    /// Points of the main branch taken from the row at b = `shared_from` (docs/model.md
+    /// §7.1), not counted in `points`.
+    pub shared_points: usize,
+    pub shared_from: Option<f64>,
 }
 
 /// The computed map.
@@ -270,7 +279,15 @@ fn grid_states(branches: &[FrequencyResponse], xs: &[f64], b: f64) -> Vec<State>
 }
 
 /// Compute one row: the main branch, the extra branches, the states and the boundaries.
-fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
+/// `reference`: the main branch of a row at another b, whose part clear of this row's back
+/// flank this row takes instead of tracing it (docs/model.md §7.1).
+fn row(
+    model: &Model,
+    cfg: &MapConfig,
+    y: f64,
+    xs: &[f64],
+    reference: Option<&FrequencyResponse>,
+) -> Row {
     let m = model.with(cfg.param, y);
     let sc = cfg.row_sweep();
     let fail = |e: String| Row {
@@ -283,11 +300,19 @@ fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
         points: 0,
         hill_continued: 0,
         hill_runs_redone: 0,
+        shared_points: 0,
+        shared_from: None,
     };
-    let main = match sweep(&m, &sc) {
-        Ok(r) => r,
+    // The reference row itself is the computed branch, not a shared one.
+    let traced = match reference.filter(|r| r.b() != m.b) {
+        Some(r) => sweep_sharing(&m, &sc, r).map(|(main, n)| (main, n, Some(r.b()))),
+        None => sweep(&m, &sc).map(|main| (main, 0, None)),
+    };
+    let (main, shared_points, shared_from) = match traced {
+        Ok(t) => t,
         Err(e) => return fail(format!("{} = {y}: {e}", cfg.param.name())),
     };
+    let shared_from = shared_from.filter(|_| shared_points > 0);
     let mut branches = vec![main];
     let (extra, extra_failures) = extra_branches(&m, &sc, cfg, &mut branches);
     let states = grid_states(&branches, xs, m.b)
@@ -322,9 +347,12 @@ fn row(model: &Model, cfg: &MapConfig, y: f64, xs: &[f64]) -> Row {
         extra_branches: extra,
         extra_failures,
         error: None,
-        points: branches.iter().map(|r| r.points.len()).sum(),
+        // The work counters count what this row computed.
+        points: branches.iter().map(|r| r.points.len()).sum::<usize>() - shared_points,
         hill_continued: branches.iter().map(|r| r.stats.hill_continued).sum(),
         hill_runs_redone: branches.iter().map(|r| r.stats.hill_runs_redone).sum(),
+        shared_points,
+        shared_from,
     }
 }
 
@@ -407,10 +435,17 @@ pub fn domain_map(
     cfg.validate(model)?;
     let xs = cfg.xs();
     let ys = cfg.ys();
+    // A b plane: the main branch at the largest b serves every row whose back flank it stays
+    // clear of (docs/model.md §7.1). It is traced first, and again by its own row only if it
+    // failed.
+    let b_max = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let reference = (cfg.param == Param::B && cfg.shift_rows)
+        .then(|| sweep(&model.with(Param::B, b_max), &cfg.row_sweep()).ok())
+        .flatten();
     let rows: Vec<Row> = ys
         .par_iter()
         .map(|&y| {
-            let r = row(model, cfg, y, &xs);
+            let r = row(model, cfg, y, &xs, reference.as_ref());
             progress();
             r
         })

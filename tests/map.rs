@@ -234,6 +234,8 @@ fn assert_continued_equals_dense(
     model: &Model,
     mut cfg: MapConfig,
 ) -> std::collections::BTreeSet<&'static str> {
+    // Every row traced in full (rows that share a branch compute no exponents of it).
+    cfg.shift_rows = false;
     cfg.sweep.stability.track = true;
     let fast = compute(model, &cfg);
     cfg.sweep.stability.track = false;

@@ -98,6 +98,7 @@ fn physical_and_non_dimensional_runs_give_the_same_branch_map_and_decision() {
         max_angle_deg: 10.0,
         sweep: q.sweep.clone(),
         trace_range: None,
+        shift_rows: true,
     };
     let (mp, mn) = (
         domain_map(&p.model, &cfg(&p), &|| {}).unwrap(),

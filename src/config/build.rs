@@ -266,6 +266,7 @@ fn map(
         max_angle_deg: m.max_angle_deg,
         sweep: sweep.clone(),
         trace_range: None,
+        shift_rows: m.shift_rows,
     };
     match (m.param, y_range) {
         (Some(param), Some(y)) => {

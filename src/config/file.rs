@@ -163,6 +163,7 @@ pub struct MapSection {
     pub max_domega: f64,
     pub ds_max: f64,
     pub max_angle_deg: f64,
+    pub shift_rows: bool,
 }
 
 impl Default for MapSection {
@@ -178,6 +179,7 @@ impl Default for MapSection {
             max_domega: crate::map::MapConfig::MAX_DOMEGA,
             ds_max: crate::map::MapConfig::DS_MAX,
             max_angle_deg: crate::map::MapConfig::MAX_ANGLE_DEG,
+            shift_rows: true,
         }
     }
 }

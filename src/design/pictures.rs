@@ -79,6 +79,7 @@ pub fn pictures(
         ds_max: MapConfig::DS_MAX,
         max_angle_deg: MapConfig::MAX_ANGLE_DEG,
         sweep: full.clone(),
+        shift_rows: true,
     };
     let ((response, proposal_response), (map, chart)) = rayon::join(
         || {

@@ -151,6 +151,8 @@ pub struct MapSummary<'a> {
     extra_starts_per_row: usize,
     pub failed_rows: Vec<FailedRow>,
     branch_points: usize,
+    shared_points: usize,
+    rows_sharing: usize,
     hill_continued: usize,
     hill_runs_redone: usize,
     boundaries: usize,
@@ -199,6 +201,8 @@ impl<'a> MapSummary<'a> {
                 })
                 .collect(),
             branch_points: m.rows.iter().map(|r| r.points).sum(),
+            shared_points: m.rows.iter().map(|r| r.shared_points).sum(),
+            rows_sharing: m.rows.iter().filter(|r| r.shared_from.is_some()).count(),
             hill_continued: m.rows.iter().map(|r| r.hill_continued).sum(),
             hill_runs_redone: m.rows.iter().map(|r| r.hill_runs_redone).sum(),
             boundaries: m.rows.iter().map(|r| r.boundaries.len()).sum(),
@@ -212,7 +216,8 @@ impl<'a> MapSummary<'a> {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "gearopt map: {} × Ω on a {}x{} grid ({}, H = {}) in {:.0} ms, {} branch points, {} extra branches",
+            "gearopt map: {} × Ω on a {}x{} grid ({}, H = {}) in {:.0} ms, {} branch points \
+             computed ({} shared between rows), {} extra branches",
             self.param,
             cfg.nx,
             cfg.ny,
@@ -220,6 +225,7 @@ impl<'a> MapSummary<'a> {
             cfg.sweep.form.harmonics(),
             self.elapsed_ms,
             self.branch_points,
+            self.shared_points,
             self.extra_branches
         );
         for (label, n) in &self.counts {

@@ -10,10 +10,12 @@
 pub mod events;
 mod pipeline;
 mod query;
+mod share;
 mod summary;
 
 pub use events::Event;
 pub use query::{interval_states, segment_at, segment_impact, segment_stable, state_at, Solution};
+pub use share::{sweep_sharing, BACK_FLANK_CLEARANCE};
 
 use crate::continuation::{self, Branch, Point, Settings};
 use crate::hbm::{basis, Form, Hbm};
