@@ -395,6 +395,11 @@ impl Hbm {
         self.mesh.creases(lam, out)
     }
 
+    /// Whether the residual has creases (the AFT form; the describing functions are smooth).
+    pub fn has_creases(&self) -> bool {
+        matches!(self.mesh, Mesh::Aft(_))
+    }
+
     /// Harmonic coefficients of all seven coordinates (order of [`COORDINATES`]) recovered
     /// from λ through the physical supports.
     pub fn coordinates(&mut self, lam: &[f64], omega: f64) -> Vec<Vec<f64>> {

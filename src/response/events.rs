@@ -111,6 +111,7 @@ pub(super) fn events_between(
     let st = cfg.stability;
     let mut found: Vec<SweepPoint> = Vec::new();
     let mut unlocated = 0;
+    let piecewise = sys.has_creases();
     for ev in events_to_locate(a, b, sys.model().b) {
         // Stability changes are located on the exponents continued from a.
         let stability_change = matches!(ev, Event::Bifurcation(_));
@@ -129,7 +130,8 @@ pub(super) fn events_between(
                     graze_value(ev, lmin, lmax, s.model().b)
                 }
             },
-            stability_change.then_some(&mut creases as continuation::Creases<'_, Hbm>),
+            (stability_change && piecewise)
+                .then_some(&mut creases as continuation::Creases<'_, Hbm>),
             &cfg.solver,
             cfg.continuation.locate_tol,
         );
