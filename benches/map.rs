@@ -2,7 +2,9 @@
 //! with the first-order method ≤ 1 s wall on this 2-core machine (memory is measured with
 //! /usr/bin/time on the command, see the README). Also the single-core time, and (issue 16)
 //! what the `gearopt map problems/plane_b.toml` command does after the computation: its files
-//! built, and built and written as one output set.
+//! built, and built and written as one output set; and the AFT H = 5 map of
+//! `problems/plane_b.toml` (issue 16 target: ≤ 3 s for the command), with the rows sharing the
+//! largest b's branch (docs/model.md §7.1) and with every row traced in full.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
@@ -48,6 +50,19 @@ fn bench(c: &mut Criterion) {
 
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_b.toml");
     let p = load_problem(&path, &[]).expect("plane_b.toml");
+    let mut cfg = p.map.clone().expect("map plane");
+    cfg.sweep.form = gearopt::hbm::Form::aft(5);
+    let mut g = c.benchmark_group("map_b_801x501_aft5");
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    g.bench_function("all_cores", |b| {
+        b.iter(|| domain_map(&p.model, &cfg, &|| {}).unwrap())
+    });
+    cfg.shift_rows = false;
+    g.bench_function("rows_traced_in_full", |b| {
+        b.iter(|| domain_map(&p.model, &cfg, &|| {}).unwrap())
+    });
+    g.finish();
+
     let cfg = p.map.clone().expect("map plane");
     let m = domain_map(&p.model, &cfg, &|| {}).unwrap();
     let summary = MapSummary::of(&p, &cfg, &m, 0.0);
