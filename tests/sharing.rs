@@ -83,6 +83,18 @@ fn a_branch_clear_of_the_back_flank_serves_every_b_it_stays_clear_of() {
         // Another parameter differs: nothing is shared.
         let other = p.model.with(Param::Alpha, 0.21).with(Param::B, b_clear);
         assert_eq!(reference.shared_points(&other), 0);
+        // Nor with a reference on another AFT grid (as after a stall on the sampled residual).
+        if let Form::Aft { harmonics, samples } = form {
+            let finer = SweepConfig {
+                form: Form::Aft {
+                    harmonics,
+                    samples: 2 * samples,
+                },
+                ..cfg.clone()
+            };
+            let (r, n) = sweep_sharing(&m, &finer, &reference).unwrap();
+            assert_eq!((n, r.form), (0, finer.form));
+        }
     }
 }
 

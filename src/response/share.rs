@@ -81,15 +81,19 @@ impl FrequencyResponse {
 }
 
 /// The frequency response of `model` (as [`sweep`] traces it), taking from `reference` — the
-/// branch of a model that differs in b only — the part it shares (docs/model.md §7.1) and
-/// tracing only the rest, from the last shared regular point on. Returns the response and how
-/// many of its points were taken from `reference` (not computed). Where too little is shared,
-/// or the rest cannot be traced from there, the whole branch is traced by [`sweep`].
+/// branch of a model that differs in b only, traced by [`sweep`] with the same `cfg` — the
+/// part it shares (docs/model.md §7.1) and tracing only the rest, from the last shared regular
+/// point on. Returns the response and how many of its points were taken from `reference` (not
+/// computed). Where too little is shared, the rest cannot be traced from there, or `reference`
+/// was traced on a finer AFT grid after a stall, the whole branch is traced by [`sweep`].
 pub fn sweep_sharing(
     model: &Model,
     cfg: &SweepConfig,
     reference: &FrequencyResponse,
 ) -> Result<(FrequencyResponse, usize), SweepError> {
+    if reference.form != cfg.form {
+        return sweep(model, cfg).map(|r| (r, 0));
+    }
     let n = reference.shared_points(model);
     if n == reference.points.len() {
         if let Some(mut r) = reference.with_backlash(model) {
@@ -138,7 +142,7 @@ pub fn sweep_sharing(
         Err(_) => return sweep(model, cfg).map(|r| (r, 0)),
     };
     let n_shared = shared.len();
-    let stats = rest.stats;
+    let (stats, closed) = (rest.stats, rest.closed);
     let s0 = start.point.s;
     shared.extend(rest.points.into_iter().map(|mut p| {
         p.point.s += s0;
@@ -151,7 +155,7 @@ pub fn sweep_sharing(
         iterations: stats.corrector_iterations,
         evaluations: stats.evaluations,
         kinks: 0,
-        closed: false,
+        closed,
         unlocated: 0,
     };
     let mut r = summarise(
