@@ -40,71 +40,121 @@ fn locate_piecewise<S: Residual>(
     mut creases: Option<Creases<'_, S>>,
     tol: f64,
 ) -> Option<Point> {
-    let (mut a, mut fa, mut pa) = (0.0, g(ctx.sys, from), from.clone());
-    let (mut b, mut fb, mut pb) = (to.s - from.s, g(ctx.sys, to), to.clone());
+    let (fa, fb) = (g(ctx.sys, from), g(ctx.sys, to));
     if fa == 0.0 {
         return Some(from.clone());
     }
     if fa * fb > 0.0 {
         return None;
     }
-    // Illinois steps; after two in a row that leave the far end in place (which is how a
-    // secant method creeps up on a jump of g, as the selection of Floquet exponents can make),
-    // a crease or a bisection step.
-    let mut same_side = 0;
+    let mut br = Bracket::new((0.0, fa, from.clone()), (to.s - from.s, fb, to.clone()));
     // With creases, a jump also shows as no progress (see `Least`).
     let mut slow = false;
     let mut sides = Least::of(fa, fb);
     for _ in 0..200 {
-        if (b - a).abs() <= tol {
+        if br.width() <= tol {
             break;
         }
-        let stalled = same_side >= 2 || (slow && creases.is_some());
+        let stalled = br.stalled() || (slow && creases.is_some());
         if stalled {
             if let Some(cr) = creases.as_mut() {
+                let a = (br.a, &br.pa);
                 if let Some(((u, pu), (v, pv))) =
-                    crease_between(ctx, from, (a, &pa), (b, &pb), cr, tol)
+                    crease_between(ctx, from, a, (br.b, &br.pb), cr, tol)
                 {
                     let (fu, fv) = (g(ctx.sys, &pu), g(ctx.sys, &pv));
                     if fu * fv <= 0.0 {
                         // The jump is the event.
                         return Some(if fu > 0.0 { pu } else { pv });
                     }
-                    if fu * fa < 0.0 {
-                        (b, fb, pb) = (u, fu, pu);
+                    // The root is on one side of the crease, where g is smooth.
+                    br = if fu * br.fa < 0.0 {
+                        Bracket::new((br.a, br.fa, br.pa), (u, fu, pu))
                     } else {
-                        (a, fa, pa) = (v, fv, pv);
-                    }
-                    same_side = 0;
+                        Bracket::new((v, fv, pv), (br.b, br.fb, br.pb))
+                    };
                     slow = false;
-                    sides = Least::of(fa, fb);
+                    sides = Least::of(br.fa, br.fb);
                     continue;
                 }
             }
         }
-        let mut c = (a * fb - b * fa) / (fb - fa);
-        let (lo, hi) = (a.min(b), a.max(b));
-        if !(c > lo && c < hi) || stalled {
-            c = 0.5 * (a + b);
-        }
+        let c = br.next(stalled);
         let pc = ctx.point_along(from, c).ok()?;
         let fc = g(ctx.sys, &pc);
         if fc == 0.0 {
             return Some(pc);
         }
         slow = sides.stuck(fc);
-        if fc * fb < 0.0 {
-            (a, fa, pa) = (b, fb, pb);
-            same_side = 0;
-        } else {
-            fa *= 0.5;
-            same_side += 1;
-        }
-        b = c;
-        fb = fc;
-        pb = pc;
+        br.take(c, fc, pc);
     }
-    Some(pb)
+    Some(br.pb)
+}
+
+/// A bracket of the Illinois variant of regula falsi on the arc length: g of opposite signs at
+/// the latest iterate `b` and the other end `a`, with what each end carries (`P`).
+struct Bracket<P> {
+    a: f64,
+    fa: f64,
+    pa: P,
+    b: f64,
+    fb: f64,
+    pb: P,
+    /// Iterates in a row that left `a` in place.
+    same_side: usize,
+}
+
+impl<P> Bracket<P> {
+    fn new((a, fa, pa): (f64, f64, P), (b, fb, pb): (f64, f64, P)) -> Self {
+        Bracket {
+            a,
+            fa,
+            pa,
+            b,
+            fb,
+            pb,
+            same_side: 0,
+        }
+    }
+
+    fn width(&self) -> f64 {
+        (self.b - self.a).abs()
+    }
+
+    /// Two iterates in a row left the far end in place: how a secant method creeps up on a
+    /// jump of g (or on a strongly curved g).
+    fn stalled(&self) -> bool {
+        self.same_side >= 2
+    }
+
+    /// The next iterate: the secant point, or the midpoint if that leaves the bracket or
+    /// `bisect`.
+    fn next(&self, bisect: bool) -> f64 {
+        let (a, b) = (self.a, self.b);
+        let c = (a * self.fb - b * self.fa) / (self.fb - self.fa);
+        if !(c > a.min(b) && c < a.max(b)) || bisect {
+            0.5 * (a + b)
+        } else {
+            c
+        }
+    }
+
+    /// Take the iterate c (g(c) = fc ≠ 0) as the new latest end; the end left in place has its
+    /// value halved (the Illinois modification). Returns what the end dropped carried.
+    fn take(&mut self, c: f64, fc: f64, pc: P) -> P {
+        let pb = std::mem::replace(&mut self.pb, pc);
+        let dropped = if fc * self.fb < 0.0 {
+            self.same_side = 0;
+            (self.a, self.fa) = (self.b, self.fb);
+            std::mem::replace(&mut self.pa, pb)
+        } else {
+            self.fa *= 0.5;
+            self.same_side += 1;
+            pb
+        };
+        (self.b, self.fb) = (c, fc);
+        dropped
+    }
 }
 
 /// The least |g| so far on each side of the root. An iterate whose |g| is not below half the
@@ -139,7 +189,7 @@ fn crease_between<S: Residual>(
     creases: &mut Creases<'_, S>,
     tol: f64,
 ) -> Option<((f64, Point), (f64, Point))> {
-    let (mut ca, mut cb, mut cc) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut ca, mut cb) = (Vec::new(), Vec::new());
     creases(ctx.sys, pa, &mut ca);
     creases(ctx.sys, pb, &mut cb);
     let flipped = |x: &[f64], y: &[f64]| {
@@ -156,39 +206,29 @@ fn crease_between<S: Residual>(
     if ca.len() != cb.len() {
         return None;
     }
-    // Illinois on the crease function k alone, keeping u on a's side and v on b's.
-    let (mut u, mut hu, mut pu) = (a, ca[k], pa.clone());
-    let (mut v, mut hv, mut pv) = (b, cb[k], pb.clone());
-    let (mut cu, mut cv) = (ca.clone(), cb.clone());
-    let mut last_side = 0i8;
+    // The same iteration on the crease function k alone; each end keeps its pattern. A zero
+    // counts as negative, as in the patterns.
+    let side = |h: f64| if h == 0.0 { -f64::MIN_POSITIVE } else { h };
+    let a_side = ca[k] > 0.0;
+    let ends = ((pa.clone(), ca.clone()), (pb.clone(), cb.clone()));
+    let mut br = Bracket::new((a, side(ca[k]), ends.0), (b, side(cb[k]), ends.1));
+    let mut cc = Vec::new();
     for _ in 0..200 {
-        if (v - u).abs() <= tol {
+        if br.width() <= tol {
             break;
         }
-        let mut c = (u * hv - v * hu) / (hv - hu);
-        let (lo, hi) = (u.min(v), u.max(v));
-        if !(c > lo && c < hi) {
-            c = 0.5 * (u + v);
-        }
+        let c = br.next(br.stalled());
         let pc = ctx.point_along(from, c).ok()?;
         creases(ctx.sys, &pc, &mut cc);
-        let hc = cc[k];
-        if (hc > 0.0) == (hu > 0.0) {
-            (u, hu, pu) = (c, hc, pc);
-            std::mem::swap(&mut cu, &mut cc);
-            if last_side == -1 {
-                hv *= 0.5;
-            }
-            last_side = -1;
-        } else {
-            (v, hv, pv) = (c, hc, pc);
-            std::mem::swap(&mut cv, &mut cc);
-            if last_side == 1 {
-                hu *= 0.5;
-            }
-            last_side = 1;
-        }
+        let hc = side(cc[k]);
+        (_, cc) = br.take(c, hc, (pc, cc));
     }
+    let (ends_a, ends_b) = ((br.a, br.pa), (br.b, br.pb));
+    let ((u, (pu, cu)), (v, (pv, cv))) = if (br.fa > 0.0) == a_side {
+        (ends_a, ends_b)
+    } else {
+        (ends_b, ends_a)
+    };
     // Nothing else may have changed inside: the patterns at u and v are those at a and b.
     (flipped(&cu, &ca).is_empty() && flipped(&cv, &cb).is_empty()).then_some(((u, pu), (v, pv)))
 }

@@ -94,18 +94,17 @@ pub fn sweep_sharing(
     if reference.form != cfg.form {
         return sweep(model, cfg).map(|r| (r, 0));
     }
-    let n = reference.shared_points(model);
-    if n == reference.points.len() {
-        if let Some(mut r) = reference.with_backlash(model) {
-            // Nothing was computed for this response.
-            r.stats = SweepStats {
-                points: n,
-                hill_inconsistent: r.stats.hill_inconsistent,
-                ..SweepStats::default()
-            };
-            return Ok((r, n));
-        }
+    if let Some(mut r) = reference.with_backlash(model) {
+        // Nothing was computed for this response.
+        let n = r.points.len();
+        r.stats = SweepStats {
+            points: n,
+            hill_inconsistent: r.stats.hill_inconsistent,
+            ..SweepStats::default()
+        };
+        return Ok((r, n));
     }
+    let n = reference.shared_points(model);
     // The restart: the last regular point before the first unshared one but one (its segment
     // to the next point is shared at both ends), where the branch runs clearly in Ω.
     let pts = &reference.points;
