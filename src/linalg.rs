@@ -69,16 +69,11 @@ fn eliminate_one<const N: usize>(a: &[Complex64], b: &mut [Complex64]) -> bool {
     if rows.len() != N || b.len() != N {
         unreachable!("solve_complex: a is not n × n or b not n × 1");
     }
-    let (mut re, mut im) = ([[0.0f64; N]; N], [[0.0f64; N]; N]);
-    for ((row, r), i) in rows.iter().zip(re.iter_mut()).zip(im.iter_mut()) {
-        for ((z, x), y) in row.iter().zip(r.iter_mut()).zip(i.iter_mut()) {
-            (*x, *y) = (z.re, z.im);
-        }
-    }
-    let (mut br, mut bi) = ([0.0f64; N], [0.0f64; N]);
-    for ((z, x), y) in b.iter().zip(br.iter_mut()).zip(bi.iter_mut()) {
-        (*x, *y) = (z.re, z.im);
-    }
+    // Built in place (not zeroed first: the zeroing was an eighth of the solve at order 20).
+    let mut re: [[f64; N]; N] = std::array::from_fn(|r| std::array::from_fn(|c| rows[r][c].re));
+    let mut im: [[f64; N]; N] = std::array::from_fn(|r| std::array::from_fn(|c| rows[r][c].im));
+    let mut br: [f64; N] = std::array::from_fn(|r| b[r].re);
+    let mut bi: [f64; N] = std::array::from_fn(|r| b[r].im);
     for k in 0..N {
         // |a_rk|² as `norm_sqr` forms it.
         let (mut p, mut best) = (k, re[k][k] * re[k][k] + im[k][k] * im[k][k]);
@@ -111,7 +106,11 @@ fn eliminate_one<const N: usize>(a: &[Complex64], b: &mut [Complex64]) -> bool {
             if fr == 0.0 && fi == 0.0 {
                 continue;
             }
-            for c in k + 1..N {
+            // At order 4 the whole row, one vector: the columns up to k are eliminated (never
+            // read again), so what is written there does not matter, and every live entry gets
+            // the same operations. (At the larger orders the exact range is faster.)
+            let from = if N <= 4 { 0 } else { k + 1 };
+            for c in from..N {
                 let (yr, yi) = (pr[c], pi[c]);
                 xr[c] -= fr * yr - fi * yi;
                 xi[c] -= fr * yi + fi * yr;

@@ -280,3 +280,42 @@ fn continued_exponents_equal_the_dense_ones_on_an_aft_map_row() {
     );
     assert!(low.len() - continued <= 2, "{continued} of {}", low.len());
 }
+
+/// The exponents reported at a located stability change are those of the located point: the
+/// location's last iterates keep their exponents, and the located point (one of them) is not
+/// computed again. Each must equal the dense computation at that point's own solution (an
+/// exponent of another iterate, a bracket width away, would differ by far more than 1e-7).
+#[test]
+fn exponents_at_located_stability_changes_are_the_located_points_own() {
+    let p = common::paper();
+    let mut checked = 0;
+    for form in [Form::Df, aft(5), aft(9)] {
+        let mut cfg = p.sweep.clone();
+        cfg.form = form;
+        let r = sweep(&p.model, &cfg).unwrap();
+        let mut sys = Hbm::new(&p.model, &form);
+        for q in &r.points {
+            if !matches!(q.event, Some(gearopt::response::Event::Bifurcation(_))) {
+                continue;
+            }
+            let (s, dp) = sys.linearisation(q.lambda());
+            let dense = hill(s, q.omega(), dp, &cfg.stability).unwrap();
+            if !dense.consistent {
+                continue;
+            }
+            assert!(
+                same_exponents(&q.stability.exponents, &dense.exponents, 1e-7),
+                "{form:?} Ω = {}: {:?} vs {:?}",
+                q.omega(),
+                q.stability.exponents,
+                dense.exponents
+            );
+            checked += 1;
+        }
+    }
+    eprintln!("{checked} located stability changes checked");
+    assert!(
+        checked >= 4,
+        "only {checked} located stability changes checked"
+    );
+}

@@ -8,7 +8,7 @@ use super::{SweepConfig, SweepPoint};
 use crate::continuation::{self, Point, PointKind};
 use crate::hbm::Hbm;
 use crate::stability::tracking::Track;
-use crate::stability::{Crossing, StabilityError, StabilitySettings};
+use crate::stability::{Crossing, Stability, StabilityError, StabilitySettings};
 use serde::Serialize;
 
 /// A located event on the branch.
@@ -50,22 +50,38 @@ pub(super) fn graze_value(ev: Event, lambda_min: f64, lambda_max: f64, b: f64) -
 
 /// The exponents continued along the iterates of an event location, each from the latest,
 /// so that every step is short; the largest real part is the event function.
-fn max_re_along(
-    sys: &mut Hbm,
-    p: &Point,
-    st: &StabilitySettings,
-    near: &Track,
-    chain: &mut Option<Track>,
-) -> f64 {
-    let from = chain.as_ref().unwrap_or(near);
-    match stability_near(sys, p, st, Some(from)) {
-        Ok((t, _)) => {
-            let v = t.stability.max_re;
-            // The iterates jump back and forth: no extrapolation from them.
-            *chain = Some(t.restarted());
-            v
+#[derive(Default)]
+struct Chain {
+    /// The exponents at the latest iterate.
+    latest: Option<Track>,
+    /// The latest two iterates (`y`) with their stability: the located point is one of them,
+    /// and its stability is not computed again.
+    seen: Vec<(Vec<f64>, Stability)>,
+}
+
+impl Chain {
+    /// The event function at `p`: the largest real part of the exponents continued from the
+    /// latest iterate (from `near` at the first).
+    fn max_re(&mut self, sys: &mut Hbm, p: &Point, st: &StabilitySettings, near: &Track) -> f64 {
+        let from = self.latest.as_ref().unwrap_or(near);
+        match stability_near(sys, p, st, Some(from)) {
+            Ok((t, _)) => {
+                let v = t.stability.max_re;
+                if self.seen.len() == 2 {
+                    self.seen.remove(0);
+                }
+                self.seen.push((p.y.clone(), t.stability.clone()));
+                // The iterates jump back and forth: no extrapolation from them.
+                self.latest = Some(t.restarted());
+                v
+            }
+            Err(_) => f64::NAN,
         }
-        Err(_) => f64::NAN,
+    }
+
+    /// The stability computed at the iterate `p`, if it was one of the latest two.
+    fn at(&self, p: &Point) -> Option<&Stability> {
+        self.seen.iter().find(|(y, _)| *y == p.y).map(|(_, s)| s)
     }
 }
 
@@ -115,7 +131,7 @@ pub(super) fn events_between(
     for ev in events_to_locate(a, b, sys.model().b) {
         // Stability changes are located on the exponents continued from a.
         let stability_change = matches!(ev, Event::Bifurcation(_));
-        let mut chain: Option<Track> = None;
+        let mut chain = Chain::default();
         // The exponents jump where an AFT sample enters or leaves contact (§4.5).
         let mut creases = |s: &mut Hbm, q: &Point, out: &mut Vec<f64>| s.creases(q.x(), out);
         let located = continuation::locate_event(
@@ -124,7 +140,7 @@ pub(super) fn events_between(
             &b.point,
             |s, q| {
                 if stability_change {
-                    max_re_along(s, q, &st, near, &mut chain)
+                    chain.max_re(s, q, &st, near)
                 } else {
                     let (lmin, lmax) = s.lambda_extremes(q.x());
                     graze_value(ev, lmin, lmax, s.model().b)
@@ -139,8 +155,14 @@ pub(super) fn events_between(
             unlocated += 1;
             continue;
         };
-        let (t, _) = stability_near(sys, &p, &st, Some(chain.as_ref().unwrap_or(near)))?;
-        let mut sp = point_of(sys, &p, t.stability, true);
+        let stability = match chain.at(&p) {
+            Some(known) => known.clone(),
+            None => {
+                let from = chain.latest.as_ref().unwrap_or(near);
+                stability_near(sys, &p, &st, Some(from))?.0.stability
+            }
+        };
+        let mut sp = point_of(sys, &p, stability, true);
         if stability_change {
             sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
             sp.stable = false;

@@ -46,6 +46,7 @@
 //! The predictor moves each copy `s0 + ikΩ` by `ik·ΔΩ` where a root has no slope yet, k read
 //! from its null vector ([`copy_shift`]).
 //!
+//! A step that fails is retried in two halves where the dense problem is large ([`step`]).
 //! Otherwise the caller falls back to the dense computation, which also starts every run of
 //! points and is compared with the continued set at the end of each run ([`same_exponents`]).
 
@@ -577,6 +578,10 @@ pub struct Track {
     before: Option<f64>,
     /// Ω of the point.
     omega: f64,
+    /// The point's ∂P/∂λ, kept where a dense fallback costs far more than a few continued
+    /// steps (more than [`WHOLE_MAX`] eigenvalues): a step that fails is retried in two
+    /// halves, along the straight line between the two points' (Ω, ∂P/∂λ).
+    dp: Option<DMatrix<f64>>,
 }
 
 impl Track {
@@ -592,6 +597,7 @@ impl Track {
             at,
             before: None,
             omega: f64::NAN,
+            dp: None,
         }
     }
 
@@ -799,6 +805,7 @@ pub fn start(
         at,
         before: previous.map(|p| p.at),
         omega,
+        dp: (eig.len() > WHOLE_MAX).then(|| dp.clone()),
     })
 }
 
@@ -1190,8 +1197,31 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64, vectors: &mut Vectors) -
 }
 
 /// Continue the exponents of `prev` to the solution `(Ω, ∂P/∂λ)` of the same branch; `None`
-/// when the step is not accepted (see the module documentation).
+/// when the step is not accepted, in one piece or in two halves (see the module documentation
+/// and docs/model.md §5.3).
 pub fn step(
+    prev: &Track,
+    s: &Structure,
+    at: f64,
+    omega: f64,
+    dp: &DMatrix<f64>,
+    st: &StabilitySettings,
+) -> Option<Track> {
+    step_once(prev, s, at, omega, dp, st).or_else(|| {
+        // In two halves, through the characteristic matrix at the midpoint of the straight
+        // line between the two points' (Ω, ∂P/∂λ): the roots move half as far in each (a
+        // coalescence or a band-edge pair passed in one step). Where the dense computation
+        // costs many steps; its checks apply to the second half as to any step.
+        let dp0 = prev.dp.as_ref().filter(|d| d.shape() == dp.shape())?;
+        let half = (dp0 + dp) * 0.5;
+        let (at_h, omega_h) = (0.5 * (prev.at + at), 0.5 * (prev.omega + omega));
+        let mid = step_once(prev, s, at_h, omega_h, &half, st)?;
+        step_once(&mid, s, at, omega, dp, st)
+    })
+}
+
+/// One step of [`step`].
+fn step_once(
     prev: &Track,
     s: &Structure,
     at: f64,
@@ -1285,6 +1315,7 @@ pub fn step(
         at,
         before: Some(prev.at),
         omega,
+        dp: prev.dp.as_ref().map(|_| dp.clone()),
     })
 }
 
@@ -1422,6 +1453,66 @@ pub fn same_exponents(a: &[Complex64], b: &[Complex64], tol: f64) -> bool {
 mod tests {
     use super::*;
     use crate::model::Model;
+
+    /// A step that fails in one piece and is taken in two halves ([`step`]) gives the dense
+    /// exponents and verdict at its end point. Along the paper's AFT H = 9 branch with the
+    /// exponents continued from point to point (a dense start where a step fails), as a sweep
+    /// does; the halves must rescue at least one step there (seen: 2 of 564), and every step must
+    /// agree with the dense computation.
+    #[test]
+    fn a_step_taken_in_halves_gives_the_dense_exponents() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
+        let p = crate::config::load_problem(&path, &[]).unwrap();
+        let mut cfg = p.sweep.clone();
+        cfg.form = crate::hbm::Form::aft(9);
+        let st = cfg.stability;
+        let (mut sys, branch) = crate::response::trace_branch(&p.model, &cfg).unwrap();
+        let pts = &branch.points;
+        let lin = |sys: &mut crate::hbm::Hbm, q: &crate::continuation::Point| {
+            let (s, dp) = sys.linearisation(q.x());
+            (s.clone(), dp.clone())
+        };
+        let (s0, dp0) = lin(&mut sys, &pts[0]);
+        let mut t = start(&s0, pts[0].s, pts[0].param(), &dp0, &st, None).unwrap();
+        let (mut rescued, mut compared) = (0, 0);
+        for q in &pts[1..] {
+            let (s, dp) = lin(&mut sys, q);
+            let whole = step_once(&t, &s, q.s, q.param(), &dp, &st);
+            let stepped = step(&t, &s, q.s, q.param(), &dp, &st);
+            let halves = whole.is_none() && stepped.is_some();
+            let next = match stepped {
+                Some(n) => n,
+                None => start(&s, q.s, q.param(), &dp, &st, Some(&t)).unwrap(),
+            };
+            let dense = super::super::hill(&s, q.param(), &dp, &st).unwrap();
+            if next.continuable() && dense.consistent && t.continuable() {
+                assert_eq!(next.stability.stable, dense.stable, "Ω = {}", q.param());
+                assert!(
+                    same_exponents(&next.stability.exponents, &dense.exponents, 1e-7),
+                    "Ω = {}: {:?} vs {:?}",
+                    q.param(),
+                    next.stability.exponents,
+                    dense.exponents
+                );
+                compared += 1;
+                rescued += halves as usize;
+            }
+            t = next;
+        }
+        eprintln!(
+            "{rescued} steps taken in halves, {compared} of {} compared",
+            pts.len()
+        );
+        assert!(
+            rescued >= 1,
+            "no step taken in halves ({compared} compared)"
+        );
+        assert!(
+            compared * 10 >= pts.len() * 9,
+            "{compared} of {}",
+            pts.len()
+        );
+    }
 
     /// With a time-invariant mesh stiffness (∂P/∂λ = k̄·I) the Hill eigenvalues are exact
     /// copies `s0 + ikΩ` of the 2n exponents and each null vector lies on one harmonic, so
