@@ -104,9 +104,10 @@ const WHOLE_MAX: usize = 24;
 /// Up to this many eigenvalues, the whole set is continued where the strip cannot hold the
 /// selection (low Ω, where the copies that would land in the strip are poor ones). Measured on
 /// the paper's problem: at AFT H = 5 (44 eigenvalues) it carries the low-Ω points (436 → 553 of
-/// 583 continued, the sweep 15 % faster); at H = 9 (76) the whole set at Ω ≤ 0.17 did not
-/// continue (the same 554 of 580 points) and its preparation made the sweep ≈ 15 % slower.
-const WHOLE_FALLBACK_MAX: usize = 48;
+/// 583 continued, the sweep 15 % faster); at H = 9 (76) it carries the six points below
+/// Ω ≈ 0.17, each a dense computation before (−2.7 % instructions for the sweep, 2026-12-23;
+/// an earlier version of the continuation did not carry them and was slower with it).
+const WHOLE_FALLBACK_MAX: usize = 80;
 
 /// Buffers lent by this thread to one user at a time: taken at its start and given back at
 /// its end, so that the per-point loops of a map (a few hundred thousand continued steps)
