@@ -797,6 +797,8 @@ pub fn start(
                 .map(|(_, q)| q);
         }
     }
+    // Only a track that is continued from needs ∂P/∂λ (not a dense-only or stuck start).
+    let keep_dp = (eig.len() > WHOLE_MAX && !roots.is_empty()).then(|| dp.clone());
     Ok(Track {
         stability,
         roots,
@@ -806,7 +808,7 @@ pub fn start(
         at,
         before: previous.map(|p| p.at),
         omega,
-        dp: (eig.len() > WHOLE_MAX).then(|| dp.clone()),
+        dp: keep_dp,
     })
 }
 
