@@ -41,13 +41,13 @@ pub fn solve_complex(a: &mut [Complex64], n: usize, b: &mut [Complex64]) -> bool
 /// million times per map (orders 2H+2), so it neither allocates nor takes square roots
 /// (pivots by `|re|² + |im|²`).
 pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
-    // The orders of the bordered Newton systems (first order; AFT H = 5, 9) compiled for their
+    // The orders 2H+1 of the Newton solves (first order; AFT H = 5, 9) compiled for their
     // size, so that the loops unroll: the same operations in the same order, hence the same
     // results.
     match (n, m) {
-        (4, 1) => eliminate_one::<4>(a, b),
-        (12, 1) => eliminate_one::<12>(a, b),
-        (20, 1) => eliminate_one::<20>(a, b),
+        (3, 1) => eliminate_one::<3>(a, b),
+        (11, 1) => eliminate_one::<11>(a, b),
+        (19, 1) => eliminate_one::<19>(a, b),
         // The cluster iteration's T⁻¹·T' (order 2H+1, as many right-hand sides).
         (3, 3) => eliminate(a, 3, b, 3),
         (11, 11) => eliminate(a, 11, b, 11),
@@ -106,7 +106,7 @@ fn eliminate_one<const N: usize>(a: &[Complex64], b: &mut [Complex64]) -> bool {
             if fr == 0.0 && fi == 0.0 {
                 continue;
             }
-            // At order 4 the whole row, one vector: the columns up to k are eliminated (never
+            // At order ≤ 4 the whole row, one vector: the columns up to k are eliminated (never
             // read again), so what is written there does not matter, and every live entry gets
             // the same operations. (At the larger orders the exact range is faster.)
             let from = if N <= 4 { 0 } else { k + 1 };
@@ -695,7 +695,7 @@ mod tests {
     fn fixed_order_solves_are_the_general_elimination_to_the_bit() {
         let mut seed = 11u64;
         let mut rnd = || lcg(&mut seed);
-        for n in [4usize, 12, 20] {
+        for n in [3usize, 11, 19] {
             for case in 0..6 {
                 let mut a0: Vec<Complex64> =
                     (0..n * n).map(|_| Complex64::new(rnd(), rnd())).collect();

@@ -758,12 +758,15 @@ impl Structure {
         let mut db = Complex64::new(0.0, 0.0);
         for o in &self.oscillators {
             let (d, dd) = self.oscillator_at(o, sigma);
+            // The oscillator's share of both sums is g = lo/oo (times ol, or its weight), so
+            // one quotient and its derivative g' = (lo' − g·oo')/oo serve all four.
             let inv = 1.0 / d.oo;
-            let dinv = -dd.oo * inv * inv;
-            a -= d.lo * d.ol * inv;
-            da -= (dd.lo * d.ol + d.lo * dd.ol) * inv + d.lo * d.ol * dinv;
-            b -= d.lo * o.weight * inv;
-            db -= dd.lo * o.weight * inv + d.lo * o.weight * dinv;
+            let g = d.lo * inv;
+            let dg = (dd.lo - g * dd.oo) * inv;
+            a -= g * d.ol;
+            da -= dg * d.ol + g * dd.ol;
+            b -= g * o.weight;
+            db -= dg * o.weight;
         }
         (a, b, da, db)
     }

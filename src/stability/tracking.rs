@@ -304,7 +304,8 @@ impl<'a> Characteristic<'a> {
     }
 
     /// Newton's method for a root of `T(s)·v = 0` from `(s0, v0)`, with the normalisation
-    /// `v0ᴴ·v = 1`: the bordered system `[[T, T'v], [v0ᴴ, 0]]·(δv, δs) = −(T·v, v0ᴴv − 1)`.
+    /// `v0ᴴ·v = 1`: the bordered system `[[T, T'v], [v0ᴴ, 0]]·(δv, δs) = −(T·v, v0ᴴv − 1)`,
+    /// solved through its Schur complement (docs/model.md §5.3).
     /// `None` when it does not converge in a few iterations.
     pub fn refine(
         &self,
@@ -350,7 +351,6 @@ impl<'a> Characteristic<'a> {
         v.copy_from_slice(u);
         let mut s = s0;
         let zero = Complex64::new(0.0, 0.0);
-        let w = n + 1;
         let mut last = 0.0;
         for _ in 0..MAX_NEWTON {
             // ∂P/∂λ·v, for the derivative applied to v.
@@ -362,35 +362,34 @@ impl<'a> Characteristic<'a> {
                 }
                 *p = acc;
             }
-            // T in place in the bordered matrix.
-            self.eval_into(s, m, w, Derivative::Applied(v, pv, dtv));
-            let mut uv = zero;
-            for r in 0..n {
-                let mut tv = zero;
-                for c in 0..n {
-                    tv += m[r * w + c] * v[c];
+            // The bordered system solved by its Schur complement, one order smaller: with
+            // x = T⁻¹·T'v its solution is δs = −1/(uᴴx), v + δv = x/(uᴴx) (T·v drops out).
+            // T is nearly singular there by design (inverse iteration); the bordered matrix
+            // only where it is singular to working precision (s a root to the last bit).
+            self.eval_into(s, m, n, Derivative::Applied(v, pv, dtv));
+            step[..n].copy_from_slice(dtv);
+            let ux = if solve_complex(&mut m[..n * n], n, &mut step[..n]) {
+                (0..n).fold(zero, |acc, r| acc + u[r].conj() * step[r])
+            } else {
+                zero
+            };
+            let ds = if ux != zero && ux.re.is_finite() && ux.im.is_finite() {
+                let inv = 1.0 / ux;
+                for r in 0..n {
+                    v[r] = step[r] * inv;
                 }
-                m[r * w + n] = dtv[r];
-                m[n * w + r] = u[r].conj();
-                step[r] = -tv;
-                uv += u[r].conj() * v[r];
-            }
-            m[n * w + n] = zero;
-            step[n] = Complex64::new(1.0, 0.0) - uv;
-            if !solve_complex(m, w, step) {
-                return None;
-            }
-            for r in 0..n {
-                v[r] += step[r];
-            }
-            s += step[n];
+                -inv
+            } else {
+                self.bordered_step(s, u, v, pv, dtv, m, step)?
+            };
+            s += ds;
             if !(s.re.is_finite() && s.im.is_finite()) {
                 return None;
             }
             // Quadratic convergence: after a step of 1e-9 the error is of order 1e-18/gap.
             // Earlier, two steps δ₁, δ₂ in the quadratic regime estimate the constant
             // K = |δ₂|/|δ₁|², so the error left after δ₂ is K·|δ₂|² = |δ₂|³/|δ₁|².
-            let d = abs(step[n]);
+            let d = abs(ds);
             let scale = 1.0 + abs(s);
             let quadratic_done =
                 last > 0.0 && d <= 0.1 * last && d * d * d <= 1e-12 * scale * last * last;
@@ -400,6 +399,47 @@ impl<'a> Characteristic<'a> {
             last = d;
         }
         None
+    }
+
+    /// Newton's step for [`Self::refine_to`] on the bordered system
+    /// `[[T, T'v], [uᴴ, 0]]·(δv, δs) = −(T·v, uᴴv − 1)`, where T(s) is singular to working
+    /// precision: v is updated in place and δs returned (`None` if the bordered matrix is
+    /// singular too). `m` holds (n+1)², `step` n+1 values.
+    #[allow(clippy::too_many_arguments)]
+    fn bordered_step(
+        &self,
+        s: Complex64,
+        u: &[Complex64],
+        v: &mut [Complex64],
+        pv: &[Complex64],
+        dtv: &mut [Complex64],
+        m: &mut [Complex64],
+        step: &mut [Complex64],
+    ) -> Option<Complex64> {
+        let n = self.order();
+        let w = n + 1;
+        let zero = Complex64::new(0.0, 0.0);
+        self.eval_into(s, m, w, Derivative::Applied(v, pv, dtv));
+        let mut uv = zero;
+        for r in 0..n {
+            let mut tv = zero;
+            for c in 0..n {
+                tv += m[r * w + c] * v[c];
+            }
+            m[r * w + n] = dtv[r];
+            m[n * w + r] = u[r].conj();
+            step[r] = -tv;
+            uv += u[r].conj() * v[r];
+        }
+        m[n * w + n] = zero;
+        step[n] = Complex64::new(1.0, 0.0) - uv;
+        if !solve_complex(m, w, step) {
+            return None;
+        }
+        for r in 0..n {
+            v[r] += step[r];
+        }
+        Some(step[n])
     }
 
     /// An approximate eigenvector at s0 by two steps of inverse iteration (for roots known
