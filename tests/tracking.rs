@@ -281,6 +281,34 @@ fn continued_exponents_equal_the_dense_ones_on_an_aft_map_row() {
     assert!(low.len() - continued <= 2, "{continued} of {}", low.len());
 }
 
+/// A row of the α-plane map (α = 0.174, the map's coarser steps, first order): a fold at
+/// Ω ≈ 0.5534 where two close real exponents are solved as a cluster at the next point, whose
+/// stable half starts one point after it. Continued = dense at every point. (An Aberth
+/// iteration stopped on the quadratic error estimate, tried and dropped, accepted a wrong
+/// cluster there: max Re s = +0.0039 against −0.0210, and the map lost that fold's boundary.)
+#[test]
+fn continued_exponents_equal_the_dense_ones_on_an_alpha_map_row() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_alpha.toml");
+    let a = gearopt::config::load_problem(&path, &["model.alpha=0.174".to_string()])
+        .expect("plane_alpha.toml");
+    let cfg = a.map.as_ref().expect("map plane").row_sweep();
+    let continued = compare_sweeps(&a.model, cfg.clone());
+    let r = sweep(&a.model, &cfg).unwrap();
+    let fold = r
+        .folds
+        .iter()
+        .find(|f| (f.omega - 0.5534).abs() < 1e-3)
+        .expect("the fold at Ω ≈ 0.5534");
+    // The stable half of the branch past the fold: its first regular point is stable.
+    let k = r
+        .points
+        .iter()
+        .position(|q| q.event.is_some() && (q.omega() - fold.omega).abs() < 1e-9)
+        .expect("the fold is a branch point");
+    assert!(r.points[k + 1].stable, "Ω = {}", r.points[k + 1].omega());
+    assert!(continued >= 100, "{continued} points continued");
+}
+
 /// The exponents reported at a located stability change are those of the located point: the
 /// location's last iterates keep their exponents, and the located point (one of them) is not
 /// computed again. Each must equal the dense computation at that point's own solution (an

@@ -70,7 +70,7 @@ impl Default for StabilitySettings {
             edge_tol: 0.05,
             hill_harmonics: None,
             track: true,
-            anchor_every: 96,
+            anchor_every: 192,
         }
     }
 }

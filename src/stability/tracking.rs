@@ -187,6 +187,19 @@ impl NewtonWork {
     }
 }
 
+/// What one Newton step of [`Characteristic::refine_to`] reads (the normalisation u and
+/// `∂P/∂λ·v`) and the workspace it writes (`dT/ds·v`, the matrix, the step), for either form of
+/// the step ([`Characteristic::schur_step`], [`Characteristic::bordered_step`]).
+struct StepWork<'a> {
+    u: &'a [Complex64],
+    pv: &'a [Complex64],
+    dtv: &'a mut [Complex64],
+    /// (n+1)² values: T, or the bordered matrix.
+    m: &'a mut [Complex64],
+    /// n+1 values.
+    step: &'a mut [Complex64],
+}
+
 /// The characteristic matrix `T(s) = A(s) + B(s)·∂P/∂λ` of one periodic solution.
 pub struct Characteristic<'a> {
     structure: &'a Structure,
@@ -362,25 +375,16 @@ impl<'a> Characteristic<'a> {
                 }
                 *p = acc;
             }
-            // The bordered system solved by its Schur complement, one order smaller: with
-            // x = T⁻¹·T'v its solution is δs = −1/(uᴴx), v + δv = x/(uᴴx) (T·v drops out).
-            // T is nearly singular there by design (inverse iteration); the bordered matrix
-            // only where it is singular to working precision (s a root to the last bit).
-            self.eval_into(s, m, n, Derivative::Applied(v, pv, dtv));
-            step[..n].copy_from_slice(dtv);
-            let ux = if solve_complex(&mut m[..n * n], n, &mut step[..n]) {
-                (0..n).fold(zero, |acc, r| acc + u[r].conj() * step[r])
-            } else {
-                zero
+            let mut w = StepWork {
+                u,
+                pv,
+                dtv: &mut *dtv,
+                m: &mut *m,
+                step: &mut *step,
             };
-            let ds = if ux != zero && ux.re.is_finite() && ux.im.is_finite() {
-                let inv = 1.0 / ux;
-                for r in 0..n {
-                    v[r] = step[r] * inv;
-                }
-                -inv
-            } else {
-                self.bordered_step(s, u, v, pv, dtv, m, step)?
+            let ds = match self.schur_step(s, v, &mut w) {
+                Some(ds) => ds,
+                None => self.bordered_step(s, v, &mut w)?,
             };
             s += ds;
             if !(s.re.is_finite() && s.im.is_finite()) {
@@ -401,39 +405,76 @@ impl<'a> Characteristic<'a> {
         None
     }
 
+    /// Newton's step for [`Self::refine_to`] on the bordered system (see [`Self::bordered_step`])
+    /// solved by its Schur complement, one order smaller: with x = T⁻¹·T'v its solution is
+    /// δs = −1/(uᴴx), v + δv = x/(uᴴx) (T·v drops out). T is nearly singular there by design
+    /// (inverse iteration); `None`, with v untouched, where it is singular to working precision
+    /// (s a root to the last bit), for the bordered step to take over.
+    fn schur_step(&self, s: Complex64, v: &mut [Complex64], w: &mut StepWork) -> Option<Complex64> {
+        let StepWork {
+            u,
+            pv,
+            dtv,
+            m,
+            step,
+        } = w;
+        let n = self.order();
+        let zero = Complex64::new(0.0, 0.0);
+        self.eval_into(s, m, n, Derivative::Applied(v, pv, dtv));
+        let x = &mut step[..n];
+        x.copy_from_slice(dtv);
+        if !solve_complex(&mut m[..n * n], n, x) {
+            return None;
+        }
+        let ux = u
+            .iter()
+            .zip(x.iter())
+            .fold(zero, |acc, (a, b)| acc + a.conj() * b);
+        if !(ux != zero && ux.re.is_finite() && ux.im.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / ux;
+        for (vr, &xr) in v.iter_mut().zip(x.iter()) {
+            *vr = xr * inv;
+        }
+        Some(-inv)
+    }
+
     /// Newton's step for [`Self::refine_to`] on the bordered system
-    /// `[[T, T'v], [uᴴ, 0]]·(δv, δs) = −(T·v, uᴴv − 1)`, where T(s) is singular to working
+    /// `[[T, T'v], [uᴴ, 0]]·(δv, δs) = −(T·v, uᴴv − 1)`, for where T(s) is singular to working
     /// precision: v is updated in place and δs returned (`None` if the bordered matrix is
-    /// singular too). `m` holds (n+1)², `step` n+1 values.
-    #[allow(clippy::too_many_arguments)]
+    /// singular too).
     fn bordered_step(
         &self,
         s: Complex64,
-        u: &[Complex64],
         v: &mut [Complex64],
-        pv: &[Complex64],
-        dtv: &mut [Complex64],
-        m: &mut [Complex64],
-        step: &mut [Complex64],
+        w: &mut StepWork,
     ) -> Option<Complex64> {
+        let StepWork {
+            u,
+            pv,
+            dtv,
+            m,
+            step,
+        } = w;
         let n = self.order();
-        let w = n + 1;
+        let k = n + 1;
         let zero = Complex64::new(0.0, 0.0);
-        self.eval_into(s, m, w, Derivative::Applied(v, pv, dtv));
+        self.eval_into(s, m, k, Derivative::Applied(v, pv, dtv));
         let mut uv = zero;
         for r in 0..n {
             let mut tv = zero;
             for c in 0..n {
-                tv += m[r * w + c] * v[c];
+                tv += m[r * k + c] * v[c];
             }
-            m[r * w + n] = dtv[r];
-            m[n * w + r] = u[r].conj();
+            m[r * k + n] = dtv[r];
+            m[n * k + r] = u[r].conj();
             step[r] = -tv;
             uv += u[r].conj() * v[r];
         }
-        m[n * w + n] = zero;
+        m[n * k + n] = zero;
         step[n] = Complex64::new(1.0, 0.0) - uv;
-        if !solve_complex(m, w, step) {
+        if !solve_complex(m, k, step) {
             return None;
         }
         for r in 0..n {
@@ -1496,6 +1537,86 @@ pub fn same_exponents(a: &[Complex64], b: &[Complex64], tol: f64) -> bool {
 mod tests {
     use super::*;
     use crate::model::Model;
+
+    /// Newton's step through the Schur complement ([`Characteristic::schur_step`]) is the
+    /// bordered step ([`Characteristic::bordered_step`]) it replaces: from a perturbed exponent
+    /// and vector (relative error 1e-3), the same δs and new vector to 1e-9, at points along
+    /// the paper's first-order and AFT H = 5 branches; and the iteration converges to the dense
+    /// exponent it started near.
+    #[test]
+    fn the_schur_step_is_the_bordered_step() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
+        let p = crate::config::load_problem(&path, &[]).unwrap();
+        let zero = Complex64::new(0.0, 0.0);
+        let mut compared = 0;
+        for form in [crate::hbm::Form::Df, crate::hbm::Form::aft(5)] {
+            let mut cfg = p.sweep.clone();
+            cfg.form = form;
+            let st = cfg.stability;
+            let (mut sys, branch) = crate::response::trace_branch(&p.model, &cfg).unwrap();
+            for q in branch.points.iter().step_by(37) {
+                let (s, dp) = sys.linearisation(q.x());
+                let (s, dp) = (s.clone(), dp.clone());
+                let ch = Characteristic::new(&s, q.param(), &dp);
+                let n = ch.order();
+                let dense = crate::stability::hill(&s, q.param(), &dp, &st).unwrap();
+                for &z in dense.exponents.iter().filter(|z| z.im >= 0.0) {
+                    let Some(v0) = ch.start_vector(z) else {
+                        continue;
+                    };
+                    let s0 = z + Complex64::new(1e-3, 7e-4) * (1.0 + z.norm());
+                    let mut u: Vec<Complex64> = v0
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &c)| c + Complex64::new(1e-3 * k as f64, -5e-4))
+                        .collect();
+                    let nu = u.iter().map(|c| c.norm_sqr()).sum::<f64>().sqrt();
+                    u.iter_mut().for_each(|c| *c /= nu);
+                    let pv: Vec<Complex64> = (0..n)
+                        .map(|r| (0..n).fold(zero, |a, c| a + u[c] * dp[(r, c)]))
+                        .collect();
+                    let mut m = vec![zero; (n + 1) * (n + 1)];
+                    let (mut step, mut dtv) = (vec![zero; n + 1], vec![zero; n]);
+                    let mut w = StepWork {
+                        u: &u,
+                        pv: &pv,
+                        dtv: &mut dtv,
+                        m: &mut m,
+                        step: &mut step,
+                    };
+                    let mut v1 = u.clone();
+                    let d1 = ch.schur_step(s0, &mut v1, &mut w);
+                    let mut v2 = u.clone();
+                    let d2 = ch.bordered_step(s0, &mut v2, &mut w);
+                    let (d1, d2) = (d1.unwrap(), d2.unwrap());
+                    assert!(
+                        (d1 - d2).norm() <= 1e-9 * d2.norm().max(1e-12),
+                        "Ω = {}, s = {z}: δs {d1} vs {d2}",
+                        q.param()
+                    );
+                    let dv = v1
+                        .iter()
+                        .zip(&v2)
+                        .map(|(a, b)| (a - b).norm())
+                        .fold(0.0, f64::max);
+                    assert!(
+                        dv <= 1e-9,
+                        "Ω = {}, s = {z}: vectors differ by {dv}",
+                        q.param()
+                    );
+                    let mut v = vec![zero; n];
+                    let root = ch.refine_to(s0, Some(&u), None, false, &mut v).unwrap();
+                    assert!(
+                        (root - z).norm() <= 1e-7 * (1.0 + z.norm()),
+                        "Ω = {}: converged to {root}, not {z}",
+                        q.param()
+                    );
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared >= 50, "only {compared} exponents compared");
+    }
 
     /// A step that fails in one piece and is taken in two halves ([`step`]) gives the dense
     /// exponents and verdict at its end point. Along the paper's AFT H = 9 branch with the
