@@ -38,8 +38,8 @@ pub fn solve_complex(a: &mut [Complex64], n: usize, b: &mut [Complex64]) -> bool
 }
 
 /// [`solve_complex`] for `m` right-hand sides at once: `b` is `n × m`, row-major. It runs a few
-/// million times per map (orders 2H+2), so it neither allocates nor takes square roots
-/// (pivots by `|re|² + |im|²`).
+/// million times per map (orders 2H+1; 2H+2 where Newton's step falls back to the bordered
+/// system), so it neither allocates nor takes square roots (pivots by `|re|² + |im|²`).
 pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
     // The orders 2H+1 of the Newton solves (first order; AFT H = 5, 9) compiled for their
     // size, so that the loops unroll: the same operations in the same order, hence the same

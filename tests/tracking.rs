@@ -282,8 +282,7 @@ fn continued_exponents_equal_the_dense_ones_on_an_aft_map_row() {
 }
 
 /// A row of the α-plane map (α = 0.174, the map's coarser steps, first order): a fold at
-/// Ω ≈ 0.5534 where two close real exponents are solved as a cluster at the next point, whose
-/// stable half starts one point after it. Continued = dense at every point. (An Aberth
+/// Ω ≈ 0.5534 whose next point (the first of the stable half) needs a cluster solve (Aberth). Continued = dense at every point. (An Aberth
 /// iteration stopped on the quadratic error estimate, tried and dropped, accepted a wrong
 /// cluster there: max Re s = +0.0039 against −0.0210, and the map lost that fold's boundary.)
 #[test]
