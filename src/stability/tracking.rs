@@ -1538,6 +1538,32 @@ mod tests {
     use super::*;
     use crate::model::Model;
 
+    /// The paper's branch (`problems/paper.toml`) traced in `form`, with its system and
+    /// stability settings.
+    fn paper_branch(
+        form: crate::hbm::Form,
+    ) -> (
+        crate::hbm::Hbm,
+        crate::continuation::Branch,
+        StabilitySettings,
+    ) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
+        let p = crate::config::load_problem(&path, &[]).unwrap();
+        let mut cfg = p.sweep.clone();
+        cfg.form = form;
+        let (sys, branch) = crate::response::trace_branch(&p.model, &cfg).unwrap();
+        (sys, branch, cfg.stability)
+    }
+
+    /// The structure and ∂P/∂λ of a branch point, owned.
+    fn linearised(
+        sys: &mut crate::hbm::Hbm,
+        q: &crate::continuation::Point,
+    ) -> (Structure, DMatrix<f64>) {
+        let (s, dp) = sys.linearisation(q.x());
+        (s.clone(), dp.clone())
+    }
+
     /// Newton's step through the Schur complement ([`Characteristic::schur_step`]) is the
     /// bordered step ([`Characteristic::bordered_step`]) it replaces: from a perturbed exponent
     /// and vector (relative error 1e-3), the same δs and new vector to 1e-9, at points along
@@ -1545,18 +1571,12 @@ mod tests {
     /// exponent it started near.
     #[test]
     fn the_schur_step_is_the_bordered_step() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
-        let p = crate::config::load_problem(&path, &[]).unwrap();
         let zero = Complex64::new(0.0, 0.0);
         let mut compared = 0;
         for form in [crate::hbm::Form::Df, crate::hbm::Form::aft(5)] {
-            let mut cfg = p.sweep.clone();
-            cfg.form = form;
-            let st = cfg.stability;
-            let (mut sys, branch) = crate::response::trace_branch(&p.model, &cfg).unwrap();
+            let (mut sys, branch, st) = paper_branch(form);
             for q in branch.points.iter().step_by(37) {
-                let (s, dp) = sys.linearisation(q.x());
-                let (s, dp) = (s.clone(), dp.clone());
+                let (s, dp) = linearised(&mut sys, q);
                 let ch = Characteristic::new(&s, q.param(), &dp);
                 let n = ch.order();
                 let dense = crate::stability::hill(&s, q.param(), &dp, &st).unwrap();
@@ -1625,22 +1645,13 @@ mod tests {
     /// agree with the dense computation.
     #[test]
     fn a_step_taken_in_halves_gives_the_dense_exponents() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
-        let p = crate::config::load_problem(&path, &[]).unwrap();
-        let mut cfg = p.sweep.clone();
-        cfg.form = crate::hbm::Form::aft(9);
-        let st = cfg.stability;
-        let (mut sys, branch) = crate::response::trace_branch(&p.model, &cfg).unwrap();
+        let (mut sys, branch, st) = paper_branch(crate::hbm::Form::aft(9));
         let pts = &branch.points;
-        let lin = |sys: &mut crate::hbm::Hbm, q: &crate::continuation::Point| {
-            let (s, dp) = sys.linearisation(q.x());
-            (s.clone(), dp.clone())
-        };
-        let (s0, dp0) = lin(&mut sys, &pts[0]);
+        let (s0, dp0) = linearised(&mut sys, &pts[0]);
         let mut t = start(&s0, pts[0].s, pts[0].param(), &dp0, &st, None).unwrap();
         let (mut rescued, mut compared) = (0, 0);
         for q in &pts[1..] {
-            let (s, dp) = lin(&mut sys, q);
+            let (s, dp) = linearised(&mut sys, q);
             let whole = step_once(&t, &s, q.s, q.param(), &dp, &st);
             let stepped = step(&t, &s, q.s, q.param(), &dp, &st);
             let halves = whole.is_none() && stepped.is_some();
