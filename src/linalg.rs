@@ -48,12 +48,170 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
         (3, 1) => eliminate_one::<3>(a, b),
         (11, 1) => eliminate_one::<11>(a, b),
         (19, 1) => eliminate_one::<19>(a, b),
-        // The cluster iteration's T⁻¹·T' (order 2H+1, as many right-hand sides).
-        (3, 3) => eliminate(a, 3, b, 3),
-        (11, 11) => eliminate(a, 11, b, 11),
-        (19, 19) => eliminate(a, 19, b, 19),
-        _ => eliminate(a, n, b, m),
+        _ => eliminate(a, n, b, m).is_some(),
     }
+}
+
+/// The LU factors of a complex matrix by the elimination of [`solve_complex`], kept for more
+/// right-hand sides: the chord steps of the continued exponents solve with the factors of the
+/// last Newton step (docs/model.md §5.3). Real and imaginary parts are held apart, as in the
+/// fixed-order solves; [`Self::factor`] followed by [`Self::solve`] performs the operations of
+/// [`solve_complex`] in its order, so it gives the same solution to the bit (but where a
+/// multiplier is zero: `solve_complex` skips it, the solve here subtracts an exact zero, so
+/// that its loop vectorises, which can change at most the sign of a zero).
+#[derive(Clone, Debug, Default)]
+pub struct ComplexLu {
+    n: usize,
+    /// Row-major: U on and above the diagonal (the inverse pivots on it; what is below is not
+    /// read).
+    re: Vec<f64>,
+    im: Vec<f64>,
+    /// The multipliers, column by column (those of step k at k·n + r), for the solve.
+    lre: Vec<f64>,
+    lim: Vec<f64>,
+    /// The row swapped with row k at step k.
+    swap: Vec<usize>,
+}
+
+impl ComplexLu {
+    /// Factor the `n × n` row-major matrix `a` (not modified); `false` when a pivot is zero or
+    /// not finite (singular to working precision), the factors then unusable.
+    pub fn factor(&mut self, a: &[Complex64], n: usize) -> bool {
+        assert_eq!(a.len(), n * n);
+        self.n = n;
+        self.re.clear();
+        self.re.extend(a.iter().map(|z| z.re));
+        self.im.clear();
+        self.im.extend(a.iter().map(|z| z.im));
+        self.swap.resize(n, 0);
+        self.lre.resize(n * n, 0.0);
+        self.lim.resize(n * n, 0.0);
+        // Compiled for the orders of the chord steps, so that the loops unroll.
+        match n {
+            15 => factor_rows(self, 15),
+            19 => factor_rows(self, 19),
+            _ => factor_rows(self, n),
+        }
+    }
+
+    /// Solve `a·x = b` in place with the factors; `false` if x is not finite.
+    pub fn solve(&self, b: &mut [Complex64]) -> bool {
+        assert_eq!(b.len(), self.n);
+        match self.n {
+            15 => self.solve_rows(b, 15),
+            19 => self.solve_rows(b, 19),
+            n => self.solve_rows(b, n),
+        }
+    }
+
+    #[inline(always)]
+    fn solve_rows(&self, b: &mut [Complex64], n: usize) -> bool {
+        let (re, im) = (&self.re[..n * n], &self.im[..n * n]);
+        let (mut br, mut bi): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+        let (br, bi) = if n <= 32 {
+            // The orders of the continued exponents: on the stack.
+            (&mut [0.0; 32][..n], &mut [0.0; 32][..n])
+        } else {
+            br.resize(n, 0.0);
+            bi.resize(n, 0.0);
+            (&mut br[..], &mut bi[..])
+        };
+        for (k, z) in b.iter().enumerate() {
+            (br[k], bi[k]) = (z.re, z.im);
+        }
+        for k in 0..n {
+            let p = self.swap[k];
+            if p != k {
+                br.swap(k, p);
+                bi.swap(k, p);
+            }
+            let (bkr, bki) = (br[k], bi[k]);
+            let (lr, li) = (
+                &self.lre[k * n + k + 1..k * n + n],
+                &self.lim[k * n + k + 1..k * n + n],
+            );
+            let (xr, xi) = (&mut br[k + 1..], &mut bi[k + 1..]);
+            for (((xr, xi), &fr), &fi) in xr.iter_mut().zip(xi.iter_mut()).zip(lr).zip(li) {
+                *xr -= fr * bkr - fi * bki;
+                *xi -= fr * bki + fi * bkr;
+            }
+        }
+        for k in (0..n).rev() {
+            let (mut sr, mut si) = (br[k], bi[k]);
+            for c in k + 1..n {
+                let (ar, ai) = (re[k * n + c], im[k * n + c]);
+                sr -= ar * br[c] - ai * bi[c];
+                si -= ar * bi[c] + ai * br[c];
+            }
+            let (vr, vi) = (re[k * n + k], im[k * n + k]);
+            (br[k], bi[k]) = (sr * vr - si * vi, sr * vi + si * vr);
+        }
+        for ((z, &x), &y) in b.iter_mut().zip(br.iter()).zip(bi.iter()) {
+            *z = Complex64::new(x, y);
+        }
+        b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
+    }
+}
+
+/// The elimination of [`ComplexLu::factor`] on its parts (n × n, row-major).
+#[inline(always)]
+fn factor_rows(lu: &mut ComplexLu, n: usize) -> bool {
+    let ComplexLu {
+        re,
+        im,
+        lre,
+        lim,
+        swap,
+        ..
+    } = lu;
+    let (re, im) = (&mut re[..n * n], &mut im[..n * n]);
+    for k in 0..n {
+        let (mut p, mut best) = (
+            k,
+            re[k * n + k] * re[k * n + k] + im[k * n + k] * im[k * n + k],
+        );
+        for r in k + 1..n {
+            let v = re[r * n + k] * re[r * n + k] + im[r * n + k] * im[r * n + k];
+            if v > best {
+                (p, best) = (r, v);
+            }
+        }
+        if !(best > 0.0 && best.is_finite()) {
+            return false;
+        }
+        swap[k] = p;
+        // Only U's part: each multiplier stays where its row was when it was formed, which is
+        // where the solve, swapping b step by step, applies it.
+        if p != k {
+            for c in k..n {
+                re.swap(k * n + c, p * n + c);
+                im.swap(k * n + c, p * n + c);
+            }
+        }
+        let q = 1.0 / best;
+        let (vr, vi) = (re[k * n + k] * q, -im[k * n + k] * q);
+        (re[k * n + k], im[k * n + k]) = (vr, vi);
+        let (re_top, re_rest) = re.split_at_mut((k + 1) * n);
+        let (im_top, im_rest) = im.split_at_mut((k + 1) * n);
+        let (pr, pi) = (
+            &re_top[k * n + k + 1..k * n + n],
+            &im_top[k * n + k + 1..k * n + n],
+        );
+        let rows = re_rest.chunks_exact_mut(n).zip(im_rest.chunks_exact_mut(n));
+        for (j, (xr, xi)) in rows.enumerate() {
+            let (fr, fi) = (xr[k] * vr - xi[k] * vi, xr[k] * vi + xi[k] * vr);
+            (lre[k * n + k + 1 + j], lim[k * n + k + 1 + j]) = (fr, fi);
+            if fr == 0.0 && fi == 0.0 {
+                continue;
+            }
+            let row = xr[k + 1..].iter_mut().zip(xi[k + 1..].iter_mut());
+            for ((xr, xi), (&yr, &yi)) in row.zip(pr.iter().zip(pi)) {
+                *xr -= fr * yr - fi * yi;
+                *xi -= fr * yi + fi * yr;
+            }
+        }
+    }
+    true
 }
 
 /// [`eliminate`] for one right-hand side at a fixed order N, on the real and imaginary parts
@@ -136,22 +294,32 @@ fn eliminate_one<const N: usize>(a: &[Complex64], b: &mut [Complex64]) -> bool {
     b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
 }
 
+/// The partial pivoting of the complex eliminations at step k of the `n × n` row-major `a`:
+/// the first row at or below k with the largest |a_rk|² (`norm_sqr`, no square root), and that
+/// value; `None` if it is zero or not finite (singular to working precision).
 #[inline(always)]
-fn eliminate(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bool {
+fn pivot(a: &[Complex64], n: usize, k: usize) -> Option<(usize, f64)> {
+    let (mut p, mut best) = (k, a[k * n + k].norm_sqr());
+    for r in k + 1..n {
+        let v = a[r * n + k].norm_sqr();
+        if v > best {
+            (p, best) = (r, v);
+        }
+    }
+    (best > 0.0 && best.is_finite()).then_some((p, best))
+}
+
+/// [`solve_complex_many`] at any order; `Some(odd)` on success, `odd` the parity of the row
+/// swaps (for [`determinant_complex`]).
+#[inline(always)]
+fn eliminate(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> Option<bool> {
     assert_eq!(a.len(), n * n);
     assert_eq!(b.len(), n * m);
+    let mut odd = false;
     for k in 0..n {
-        let (mut p, mut best) = (k, a[k * n + k].norm_sqr());
-        for r in k + 1..n {
-            let v = a[r * n + k].norm_sqr();
-            if v > best {
-                (p, best) = (r, v);
-            }
-        }
-        if !(best > 0.0 && best.is_finite()) {
-            return false;
-        }
+        let (p, best) = pivot(a, n, k)?;
         if p != k {
+            odd = !odd;
             for c in k..n {
                 a.swap(k * n + c, p * n + c);
             }
@@ -190,7 +358,63 @@ fn eliminate(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> bo
             b[k * m + j] = s * inv;
         }
     }
-    b.iter().all(|z| z.re.is_finite() && z.im.is_finite())
+    b.iter()
+        .all(|z| z.re.is_finite() && z.im.is_finite())
+        .then_some(odd)
+}
+
+/// `(det A)'/det A = tr(A⁻¹·A')` for the `n × n` complex row-major matrix `a` with derivative
+/// `d` (both overwritten), by Gaussian elimination with partial pivoting carried through the
+/// derivative (forward mode): det A is the product of the pivots, so the logarithmic
+/// derivative is the sum of the pivots' derivatives over the pivots. n³ complex products
+/// against 4n³/3 for the solve with the n columns of A'. `None` when a pivot is zero or not
+/// finite.
+pub fn log_det_derivative(a: &mut [Complex64], d: &mut [Complex64], n: usize) -> Option<Complex64> {
+    assert_eq!(a.len(), n * n);
+    assert_eq!(d.len(), n * n);
+    let mut sum = Complex64::new(0.0, 0.0);
+    for k in 0..n {
+        let (p, best) = pivot(a, n, k)?;
+        if p != k {
+            for c in k..n {
+                a.swap(k * n + c, p * n + c);
+                d.swap(k * n + c, p * n + c);
+            }
+        }
+        let inv = a[k * n + k].conj() * (1.0 / best);
+        let dk = d[k * n + k];
+        sum += dk * inv;
+        let (a_top, a_rest) = a.split_at_mut((k + 1) * n);
+        let (d_top, d_rest) = d.split_at_mut((k + 1) * n);
+        let (ap, dp) = (
+            &a_top[k * n + k + 1..k * n + n],
+            &d_top[k * n + k + 1..k * n + n],
+        );
+        let rows = a_rest.chunks_exact_mut(n).zip(d_rest.chunks_exact_mut(n));
+        for (ar, dr) in rows {
+            // f = a_rk/a_kk and f' = (d_rk − f·d_kk)/a_kk; row −= f·(pivot row), and its
+            // derivative −= f'·(pivot row) + f·(pivot row)'.
+            let f = ar[k] * inv;
+            let df = (dr[k] - f * dk) * inv;
+            let (ar, dr) = (&mut ar[k + 1..], &mut dr[k + 1..]);
+            for (((x, y), &pa), &pd) in ar.iter_mut().zip(dr.iter_mut()).zip(ap).zip(dp) {
+                *x -= f * pa;
+                *y -= df * pa + f * pd;
+            }
+        }
+    }
+    (sum.re.is_finite() && sum.im.is_finite()).then_some(sum)
+}
+
+/// The determinant of the `n × n` complex row-major matrix `a` (overwritten by its factors),
+/// by the elimination of [`solve_complex`]: the product of the pivots, signed by the row swaps.
+/// `None` when a pivot is zero or not finite.
+pub fn determinant_complex(a: &mut [Complex64], n: usize) -> Option<Complex64> {
+    let odd = eliminate(a, n, &mut [], 0)?;
+    // The diagonal holds the inverse pivots.
+    let inverse = (0..n).fold(Complex64::new(1.0, 0.0), |p, k| p * a[k * n + k]);
+    let det = 1.0 / inverse;
+    (det.re.is_finite() && det.im.is_finite()).then_some(if odd { -det } else { det })
 }
 
 /// Solves `a·x = b` for the `n × n` real column-major matrix `a` (nalgebra's layout) by LU
@@ -558,6 +782,111 @@ mod tests {
         v
     }
 
+    /// Factors kept and solved with: the solution of `solve_complex` to the bit, at the fixed
+    /// orders and another, for matrices that pivot, skip zero multipliers, and are singular.
+    #[test]
+    fn kept_factors_solve_as_solve_complex_to_the_bit() {
+        let mut seed = 5u64;
+        let mut lu = ComplexLu::default();
+        let bits = |v: &[Complex64]| -> Vec<(u64, u64)> {
+            v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect()
+        };
+        for n in [3, 7, 11, 19] {
+            for case in 0..3 {
+                let mut a: Vec<Complex64> = (0..n * n)
+                    .map(|_| Complex64::new(lcg(&mut seed), lcg(&mut seed)))
+                    .collect();
+                match case {
+                    1 => (1..n).for_each(|r| a[r * n] = Complex64::new(0.0, 0.0)),
+                    2 => {
+                        let row: Vec<Complex64> = a[..n].to_vec();
+                        a[n..2 * n].copy_from_slice(&row);
+                    }
+                    _ => {}
+                }
+                let ok = lu.factor(&a, n);
+                // Two right-hand sides with the same factors.
+                for _ in 0..2 {
+                    let b: Vec<Complex64> = (0..n)
+                        .map(|_| Complex64::new(lcg(&mut seed), lcg(&mut seed)))
+                        .collect();
+                    let mut want = b.clone();
+                    let solved = solve_complex(&mut a.clone(), n, &mut want);
+                    assert_eq!(ok, solved, "n = {n}, case {case}");
+                    if ok {
+                        let mut got = b.clone();
+                        assert!(lu.solve(&mut got));
+                        assert_eq!(bits(&got), bits(&want), "n = {n}, case {case}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The logarithmic derivative of det(A + s·B) at s = 0 against tr(A⁻¹·B) from the solve
+    /// with B's columns, and against a central difference of log det (nalgebra's determinant).
+    #[test]
+    fn log_det_derivative_is_the_trace_of_the_solve() {
+        let mut seed = 23u64;
+        for n in [1, 3, 11, 19] {
+            let a: Vec<Complex64> = (0..n * n)
+                .map(|_| Complex64::new(lcg(&mut seed), lcg(&mut seed)))
+                .collect();
+            let b: Vec<Complex64> = (0..n * n)
+                .map(|_| Complex64::new(lcg(&mut seed), lcg(&mut seed)))
+                .collect();
+            let got = log_det_derivative(&mut a.clone(), &mut b.clone(), n).expect("regular");
+            let mut x = b.clone();
+            assert!(solve_complex_many(&mut a.clone(), n, &mut x, n));
+            let trace: Complex64 = (0..n).map(|i| x[i * n + i]).sum();
+            assert!(
+                (got - trace).norm() <= 1e-10 * (1.0 + trace.norm()),
+                "n = {n}: {got} vs {trace}"
+            );
+            let h = 1e-6;
+            let det = |s: f64| {
+                let m: Vec<Complex64> = a.iter().zip(&b).map(|(p, q)| p + q * s).collect();
+                nalgebra::DMatrix::from_row_slice(n, n, &m).determinant()
+            };
+            let fd = (det(h).ln() - det(-h).ln()) / (2.0 * h);
+            assert!(
+                (got - fd).norm() <= 1e-6 * (1.0 + fd.norm()),
+                "n = {n}: {got} vs {fd}"
+            );
+        }
+    }
+
+    /// The complex determinant against nalgebra's (an independent LU), on random matrices of
+    /// the orders used, a permutation (sign of the row swaps alone) and a singular matrix.
+    #[test]
+    fn complex_determinant_is_nalgebras() {
+        let mut seed = 11u64;
+        for n in [1, 3, 7, 19] {
+            let a: Vec<Complex64> = (0..n * n)
+                .map(|_| Complex64::new(lcg(&mut seed), lcg(&mut seed)))
+                .collect();
+            let want = nalgebra::DMatrix::from_row_slice(n, n, &a).determinant();
+            let got = determinant_complex(&mut a.clone(), n).expect("regular");
+            assert!(
+                (got - want).norm() <= 1e-11 * want.norm(),
+                "n = {n}: {got} vs {want}"
+            );
+        }
+        // Rows in the order 1, 2, 0 (one cycle of three: even) and 1, 0, 2 (one swap: odd).
+        let one = Complex64::new(1.0, 0.0);
+        let perm = |order: [usize; 3]| {
+            let mut a = vec![Complex64::new(0.0, 0.0); 9];
+            for (r, &c) in order.iter().enumerate() {
+                a[r * 3 + c] = one;
+            }
+            determinant_complex(&mut a, 3)
+        };
+        assert_eq!(perm([1, 2, 0]), Some(one));
+        assert_eq!(perm([1, 0, 2]), Some(-one));
+        let mut singular = vec![one; 4];
+        assert_eq!(determinant_complex(&mut singular, 2), None);
+    }
+
     /// The real LU solve against nalgebra's `LU`, bit for bit: random matrices (pivoting at
     /// every step), one with a zero column (singular) and a permutation with exact zeros.
     #[test]
@@ -715,7 +1044,7 @@ mod tests {
                 let (mut a1, mut b1) = (a0.clone(), b0.clone());
                 let (mut a2, mut b2) = (a0.clone(), b0.clone());
                 let ok1 = solve_complex(&mut a1, n, &mut b1);
-                let ok2 = eliminate(&mut a2, n, &mut b2, 1);
+                let ok2 = eliminate(&mut a2, n, &mut b2, 1).is_some();
                 assert_eq!(ok1, ok2, "n = {n}, case {case}");
                 let bits = |v: &[Complex64]| -> Vec<(u64, u64)> {
                     v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect()

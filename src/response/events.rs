@@ -48,8 +48,10 @@ pub(super) fn graze_value(ev: Event, lambda_min: f64, lambda_max: f64, b: f64) -
     }
 }
 
-/// The exponents continued along the iterates of an event location, each from the latest,
-/// so that every step is short; the largest real part is the event function.
+/// The exponents continued along the iterates of an event location, each from the nearer of
+/// the latest iterate (restarted: the iterates jump back and forth) and the segment's first
+/// point (with its slope, for the linear predictor); the largest real part is the event
+/// function.
 #[derive(Default)]
 struct Chain {
     /// The exponents at the latest iterate.
@@ -63,7 +65,13 @@ impl Chain {
     /// The event function at `p`: the largest real part of the exponents continued from the
     /// latest iterate (from `near` at the first).
     fn max_re(&mut self, sys: &mut Hbm, p: &Point, st: &StabilitySettings, near: &Track) -> f64 {
-        let from = self.latest.as_ref().unwrap_or(near);
+        // The latest iterate only when it is much nearer: from it the predictor is constant,
+        // from the segment's start it extrapolates that point's slope.
+        let d = |t: &Track| (p.s - t.position()).abs();
+        let from = match &self.latest {
+            Some(l) if d(l) <= 0.25 * d(near) => l,
+            _ => near,
+        };
         match stability_near(sys, p, st, Some(from)) {
             Ok((t, _)) => {
                 let v = t.stability.max_re;

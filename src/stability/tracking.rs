@@ -53,7 +53,7 @@
 use super::{conj_tol, StabilitySettings};
 use super::{hill_eigenvalues, select, Stability, StabilityError};
 use crate::hbm::basis;
-use crate::linalg::{solve_complex, solve_complex_many};
+use crate::linalg::{determinant_complex, log_det_derivative, solve_complex, ComplexLu};
 use crate::model::Structure;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -82,6 +82,19 @@ const MAX_ABERTH: usize = 12;
 
 /// Newton iterations allowed for one root.
 const MAX_NEWTON: usize = 8;
+
+/// Iterations a root may take beyond [`MAX_NEWTON`], for the chord steps (each O(n²); see
+/// [`Characteristic::refine_to`]).
+const MAX_CHORD: usize = 8;
+
+/// The smallest order at which chord steps pay: below it a factorisation costs little more
+/// than the residual and the solve of a chord step, which converges only linearly (at the
+/// first-order form's order 3 they cost 34 % more in the map's continued steps).
+const CHORD_MIN_ORDER: usize = 15;
+
+/// The largest rate of convergence of the chord steps that keeps them going; slower, a Newton
+/// step (a new factorisation) follows.
+const CHORD_RATE: f64 = 0.03;
 
 /// A root the selection cannot reach (a *spectator* of a whole set) is accepted after a Newton
 /// step below this (relative): its error is then of order the square of it (1e-6), a thousandth
@@ -144,12 +157,15 @@ struct ClusterWork {
     done: Vec<bool>,
 }
 
-/// How [`Characteristic::eval_into`] returns `dT/ds`.
+/// What [`Characteristic::eval_into`] returns besides T: `dT/ds`, or `T·v`.
 enum Derivative<'a> {
     /// As a matrix laid out as T is.
     Matrix(&'a mut [Complex64]),
     /// `dT/ds·v` only: the vector v, `∂P/∂λ·v`, the output.
     Applied(&'a [Complex64], &'a [Complex64], &'a mut [Complex64]),
+    /// No derivative but the residual `T·v` (same arguments), in O(n) once `∂P/∂λ·v` is known:
+    /// for the chord steps, which need T itself only in factored form.
+    Value(&'a [Complex64], &'a [Complex64], &'a mut [Complex64]),
     /// Not wanted.
     Skip,
 }
@@ -168,6 +184,8 @@ struct NewtonWork {
     /// T and dT/ds row-major for the solve of the logarithmic derivative (sized at the first
     /// cluster: most characteristics never need them).
     rows: Vec<Complex64>,
+    /// The factors of T at the last Schur step, for the chord steps after it.
+    lu: ComplexLu,
 }
 
 impl NewtonWork {
@@ -183,6 +201,7 @@ impl NewtonWork {
             n,
             newton: vec![zero; 3 * n + (n + 1) * (n + 2)],
             rows: Vec::new(),
+            lu: ComplexLu::default(),
         }
     }
 }
@@ -196,8 +215,10 @@ struct StepWork<'a> {
     dtv: &'a mut [Complex64],
     /// (n+1)² values: T, or the bordered matrix.
     m: &'a mut [Complex64],
-    /// n+1 values.
+    /// n+1 values; after a Schur step its first n hold x = T⁻¹·T'v, for the chord steps.
     step: &'a mut [Complex64],
+    /// The factors of T at the last Schur step.
+    lu: &'a mut ComplexLu,
 }
 
 /// The characteristic matrix `T(s) = A(s) + B(s)·∂P/∂λ` of one periodic solution.
@@ -243,8 +264,8 @@ impl<'a> Characteristic<'a> {
     }
 
     /// `T(s)` into `t`, row-major with row stride `w` (so that it can fill the bordered
-    /// matrix of Newton's method in place), and `dT/ds` as a matrix of the same layout or only
-    /// applied to a vector (`dT/ds·v = A'·v + B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per
+    /// matrix of Newton's method in place; nothing when `t` is empty, for a chord step's
+    /// residual), and `dT/ds` as a matrix of the same layout or only applied to a vector (`dT/ds·v = A'·v + B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per
     /// harmonic, which is all Newton's method needs).
     fn eval_into(&self, s: Complex64, t: &mut [Complex64], w: usize, mut d: Derivative<'_>) {
         let n = self.order();
@@ -259,10 +280,12 @@ impl<'a> Characteristic<'a> {
         for k in 0..=h {
             if k == 0 {
                 let (a, b, da, db) = self.structure.condensed_at(s);
-                for c in 0..n {
-                    t[c] = b * dp[c * n];
+                if !t.is_empty() {
+                    for c in 0..n {
+                        t[c] = b * dp[c * n];
+                    }
+                    t[0] += a;
                 }
-                t[0] += a;
                 match &mut d {
                     Derivative::Matrix(dt) => {
                         for c in 0..n {
@@ -271,6 +294,7 @@ impl<'a> Characteristic<'a> {
                         dt[0] += da;
                     }
                     Derivative::Applied(v, pv, out) => out[0] = da * v[0] + db * pv[0],
+                    Derivative::Value(v, pv, out) => out[0] = a * v[0] + b * pv[0],
                     Derivative::Skip => {}
                 }
                 continue;
@@ -299,18 +323,27 @@ impl<'a> Characteristic<'a> {
                     }
                 }
             };
-            rows(t, &ba, &bb);
+            if !t.is_empty() {
+                rows(t, &ba, &bb);
+            }
+            // Rows r of  (a·I + b·∂P/∂λ)·v  from v and ∂P/∂λ·v.
+            let applied = |out: &mut [Complex64],
+                           v: &[Complex64],
+                           pv: &[Complex64],
+                           a: &[[Complex64; 2]; 2],
+                           b: &[[Complex64; 2]; 2]| {
+                for x in 0..2 {
+                    let mut acc = zero;
+                    for y in 0..2 {
+                        acc += a[x][y] * v[r[y]] + b[x][y] * pv[r[y]];
+                    }
+                    out[r[x]] = acc;
+                }
+            };
             match &mut d {
                 Derivative::Matrix(dt) => rows(dt, &bda, &bdb),
-                Derivative::Applied(v, pv, out) => {
-                    for x in 0..2 {
-                        let mut acc = zero;
-                        for y in 0..2 {
-                            acc += bda[x][y] * v[r[y]] + bdb[x][y] * pv[r[y]];
-                        }
-                        out[r[x]] = acc;
-                    }
-                }
+                Derivative::Applied(v, pv, out) => applied(out, v, pv, &bda, &bdb),
+                Derivative::Value(v, pv, out) => applied(out, v, pv, &ba, &bb),
                 Derivative::Skip => {}
             }
         }
@@ -344,7 +377,7 @@ impl<'a> Characteristic<'a> {
     ) -> Option<Complex64> {
         let n = self.order();
         let mut guard = self.work.borrow_mut();
-        let NewtonWork { newton, .. } = &mut *guard;
+        let NewtonWork { newton, lu, .. } = &mut *guard;
         let (u, rest) = newton.split_at_mut(n);
         let (pv, rest) = rest.split_at_mut(n);
         let (dtv, rest) = rest.split_at_mut(n);
@@ -364,9 +397,15 @@ impl<'a> Characteristic<'a> {
         v.copy_from_slice(u);
         let mut s = s0;
         let zero = Complex64::new(0.0, 0.0);
-        let mut last = 0.0;
-        for _ in 0..MAX_NEWTON {
-            // ∂P/∂λ·v, for the derivative applied to v.
+        // Newton steps (Schur form), each factoring T; after one whose factors are kept, chord
+        // steps with them (Newton's method with the Jacobian of that step frozen): O(n²)
+        // instead of O(n³), converging linearly at a rate of the order of the distance from
+        // that step's s to the root, so far below one step's error already. A slow chord
+        // step (rate above CHORD_RATE) hands back to a Newton step.
+        let (mut last, mut last_newton) = (0.0, 0.0);
+        let (mut newton_steps, mut chord) = (0, false);
+        for _ in 0..MAX_NEWTON + MAX_CHORD {
+            // ∂P/∂λ·v, for the derivative (or the residual) applied to v.
             let dp = self.dp.as_slice();
             for (r, p) in pv.iter_mut().enumerate() {
                 let mut acc = zero;
@@ -381,28 +420,91 @@ impl<'a> Characteristic<'a> {
                 dtv: &mut *dtv,
                 m: &mut *m,
                 step: &mut *step,
+                lu: &mut *lu,
             };
-            let ds = match self.schur_step(s, v, &mut w) {
-                Some(ds) => ds,
-                None => self.bordered_step(s, v, &mut w)?,
+            // A chord step that fails (its solve or step not finite) hands back to Newton.
+            let chord_ds = if chord {
+                self.chord_step(s, v, &mut w)
+            } else {
+                None
+            };
+            let was_chord = chord_ds.is_some();
+            let ds = if let Some(ds) = chord_ds {
+                ds
+            } else {
+                newton_steps += 1;
+                if newton_steps > MAX_NEWTON {
+                    return None;
+                }
+                match self.schur_step(s, v, &mut w) {
+                    Some(ds) => {
+                        chord = n >= CHORD_MIN_ORDER;
+                        ds
+                    }
+                    None => self.bordered_step(s, v, &mut w)?,
+                }
             };
             s += ds;
             if !(s.re.is_finite() && s.im.is_finite()) {
                 return None;
             }
-            // Quadratic convergence: after a step of 1e-9 the error is of order 1e-18/gap.
-            // Earlier, two steps δ₁, δ₂ in the quadratic regime estimate the constant
-            // K = |δ₂|/|δ₁|², so the error left after δ₂ is K·|δ₂|² = |δ₂|³/|δ₁|².
             let d = abs(ds);
             let scale = 1.0 + abs(s);
-            let quadratic_done =
-                last > 0.0 && d <= 0.1 * last && d * d * d <= 1e-12 * scale * last * last;
-            if d <= 1e-9 * scale || quadratic_done || (spectator && d <= SPECTATOR_STEP * scale) {
+            let done = if was_chord {
+                // Linear convergence at the rate q = d/last: the error left is about
+                // d·q/(1 − q); a step of 1e-11 leaves about q·1e-11.
+                let q = d / last;
+                chord = q <= CHORD_RATE;
+                // The next Newton step's K would not be δ₂/δ₁² with chord steps between.
+                last_newton = 0.0;
+                d <= 1e-11 * scale || (q <= 0.5 && d * q <= 1e-12 * scale * (1.0 - q))
+            } else {
+                // Quadratic convergence: after a step of 1e-9 the error is of order
+                // 1e-18/gap. Earlier, two Newton steps δ₁, δ₂ in the quadratic regime estimate
+                // the constant K = |δ₂|/|δ₁|², so the error left after δ₂ is
+                // K·|δ₂|² = |δ₂|³/|δ₁|².
+                let quadratic_done = last_newton > 0.0
+                    && d <= 0.1 * last_newton
+                    && d * d * d <= 1e-12 * scale * last_newton * last_newton;
+                last_newton = d;
+                d <= 1e-9 * scale || quadratic_done
+            };
+            if done || (spectator && d <= SPECTATOR_STEP * scale) {
                 return Some(s);
             }
             last = d;
         }
         None
+    }
+
+    /// A chord step for [`Self::refine_to`]: the bordered system of the last Schur step
+    /// (factors of T and x = T⁻¹·T'v kept from it) with the residual at the current (s, v):
+    /// with y = T⁻¹·(T(s)·v), δs = (uᴴv − 1 − uᴴy)/(uᴴx), δv = −(y + x·δs). `None`, with v
+    /// untouched, when the solve or the step is not finite.
+    fn chord_step(&self, s: Complex64, v: &mut [Complex64], w: &mut StepWork) -> Option<Complex64> {
+        let StepWork {
+            u,
+            pv,
+            dtv,
+            step,
+            lu,
+            ..
+        } = w;
+        let n = self.order();
+        self.eval_into(s, &mut [], n, Derivative::Value(v, pv, dtv));
+        if !lu.solve(dtv) {
+            return None;
+        }
+        let x = &step[..n];
+        let (uv, uy, ux) = (conj_dot(u, v), conj_dot(u, dtv), conj_dot(u, x));
+        let ds = (uv - 1.0 - uy) / ux;
+        if !(ds.re.is_finite() && ds.im.is_finite()) {
+            return None;
+        }
+        for ((vr, &y), &xr) in v.iter_mut().zip(dtv.iter()).zip(x.iter()) {
+            *vr -= y + xr * ds;
+        }
+        Some(ds)
     }
 
     /// Newton's step for [`Self::refine_to`] on the bordered system (see [`Self::bordered_step`])
@@ -417,19 +519,24 @@ impl<'a> Characteristic<'a> {
             dtv,
             m,
             step,
+            lu,
         } = w;
         let n = self.order();
         let zero = Complex64::new(0.0, 0.0);
         self.eval_into(s, m, n, Derivative::Applied(v, pv, dtv));
         let x = &mut step[..n];
         x.copy_from_slice(dtv);
-        if !solve_complex(&mut m[..n * n], n, x) {
+        // The factors are kept where chord steps follow (the solve is `solve_complex`'s to the
+        // bit either way).
+        let solved = if n >= CHORD_MIN_ORDER {
+            lu.factor(&m[..n * n], n) && lu.solve(x)
+        } else {
+            solve_complex(&mut m[..n * n], n, x)
+        };
+        if !solved {
             return None;
         }
-        let ux = u
-            .iter()
-            .zip(x.iter())
-            .fold(zero, |acc, (a, b)| acc + a.conj() * b);
+        let ux = conj_dot(u, x);
         if !(ux != zero && ux.re.is_finite() && ux.im.is_finite()) {
             return None;
         }
@@ -456,6 +563,7 @@ impl<'a> Characteristic<'a> {
             dtv,
             m,
             step,
+            ..
         } = w;
         let n = self.order();
         let k = n + 1;
@@ -503,6 +611,19 @@ impl<'a> Characteristic<'a> {
         Some(v)
     }
 
+    /// `det T(x)` at a real x, where T is real (in the real Fourier basis the blocks of
+    /// `z(x ± ikΩ)`, a conjugate pair, are real): its sign tells two real roots from a complex
+    /// pair ([`self_conjugate`]). `None` where T is singular to working precision.
+    fn real_det(&self, x: f64) -> Option<f64> {
+        let n = self.order();
+        let mut guard = self.work.borrow_mut();
+        let NewtonWork { rows, .. } = &mut *guard;
+        rows.resize(2 * n * n, Complex64::new(0.0, 0.0));
+        let a = &mut rows[..n * n];
+        self.eval_into(Complex64::new(x, 0.0), a, n, Derivative::Skip);
+        determinant_complex(a, n).map(|d| d.re)
+    }
+
     /// The logarithmic derivative `(det T)'/det T = tr(T⁻¹·T')` at s, for the cluster
     /// iteration ([`aberth`]); `None` where T is singular to working precision.
     fn log_derivative(&self, s: Complex64) -> Option<Complex64> {
@@ -512,7 +633,7 @@ impl<'a> Characteristic<'a> {
         rows.resize(2 * n * n, Complex64::new(0.0, 0.0));
         let (a, x) = rows.split_at_mut(n * n);
         self.eval_into(s, a, n, Derivative::Matrix(x));
-        solve_complex_many(a, n, x, n).then(|| (0..n).map(|i| x[i * n + i]).sum())
+        log_det_derivative(a, x, n)
     }
 }
 
@@ -520,6 +641,13 @@ impl Drop for Characteristic<'_> {
     fn drop(&mut self) {
         NEWTON.give_back(std::mem::take(self.work.get_mut()));
     }
+}
+
+/// `aᴴ·b`.
+fn conj_dot(a: &[Complex64], b: &[Complex64]) -> Complex64 {
+    a.iter()
+        .zip(b.iter())
+        .fold(Complex64::new(0.0, 0.0), |acc, (p, q)| acc + p.conj() * q)
 }
 
 /// |z| as the square root of |z|², not by `hypot` (which guards against overflow at several
@@ -692,6 +820,11 @@ impl Track {
             r.before = None;
         }
         self
+    }
+
+    /// The point's position on the branch (arc length).
+    pub fn position(&self) -> f64 {
+        self.at
     }
 
     /// Whether the exponents can be continued from this point.
@@ -1133,8 +1266,9 @@ fn near_guesses(w: Complex64, guesses: &[Complex64], omega: f64) -> bool {
 }
 
 /// A cluster on the real axis: one complex root near its conjugate, or two real roots near
-/// each other. Both configurations are tried (the previous one first): the iteration keeps
-/// the symmetry of its start, so it finds the pair only from a pair, the reals only from reals.
+/// each other. Both configurations are tried (first the one the sign of det T on the axis
+/// indicates): the iteration keeps the symmetry of its start, so it finds the pair only from a
+/// pair, the reals only from reals.
 /// As for any cluster, the roots found must lie where the guesses were (within
 /// `CLUSTER_REACH/T`): the pair iteration can converge to a root far away (seen: a pair at the
 /// axis landing on a root near 2iΩ, which another root already continued).
@@ -1156,14 +1290,36 @@ fn self_conjugate(ch: &Characteristic, idx: &[usize], guesses: &[Guess]) -> Opti
         let mut z = vec![Complex64::new(a, 0.0), Complex64::new(b, 0.0)];
         (aberth(ch, &mut z, Mode::Real) && z.iter().all(near_start)).then_some(z)
     };
+    // Which configuration is there now: det T is real on the real axis, and two real roots
+    // about the centre c, one on each side within L, make its sign at c differ from the
+    // (equal) signs at c ± L, where a pair leaves all three equal. That one is tried first (a
+    // failed attempt costs all MAX_ABERTH iterations); where the signs at c ± L differ (an odd
+    // number of real roots or a pole between them) or T is singular, the previous one.
+    let reals_now = |c: f64, half: f64| -> Option<bool> {
+        let l = half.abs() + 0.5 * CLUSTER * ch.omega / (2.0 * PI);
+        let (lo, mid, hi) = (ch.real_det(c - l)?, ch.real_det(c)?, ch.real_det(c + l)?);
+        (lo * hi > 0.0).then_some(mid * lo < 0.0)
+    };
     match zs.as_slice() {
-        [z] if z.im != 0.0 => as_pair(*z, z.im).or_else(|| as_reals(z.re - z.im, z.re + z.im)),
-        [a, b] if a.im == 0.0 && b.im == 0.0 => as_reals(a.re, b.re).or_else(|| {
-            as_pair(
-                Complex64::new(0.5 * (a.re + b.re), 0.0),
-                0.5 * (a.re - b.re),
-            )
-        }),
+        [z] if z.im != 0.0 => {
+            let pair = || as_pair(*z, z.im);
+            let reals = || as_reals(z.re - z.im, z.re + z.im);
+            if reals_now(z.re, z.im) == Some(true) {
+                reals().or_else(pair)
+            } else {
+                pair().or_else(reals)
+            }
+        }
+        [a, b] if a.im == 0.0 && b.im == 0.0 => {
+            let (c, half) = (0.5 * (a.re + b.re), 0.5 * (a.re - b.re));
+            let reals = || as_reals(a.re, b.re);
+            let pair = || as_pair(Complex64::new(c, 0.0), half);
+            if reals_now(c, half) == Some(false) {
+                pair().or_else(reals)
+            } else {
+                reals().or_else(pair)
+            }
+        }
         _ => None,
     }
 }
@@ -1573,7 +1729,12 @@ mod tests {
     fn the_schur_step_is_the_bordered_step() {
         let zero = Complex64::new(0.0, 0.0);
         let mut compared = 0;
-        for form in [crate::hbm::Form::Df, crate::hbm::Form::aft(5)] {
+        // Orders 3, 11 (Newton steps only) and 19 (chord steps after the first Newton step).
+        for form in [
+            crate::hbm::Form::Df,
+            crate::hbm::Form::aft(5),
+            crate::hbm::Form::aft(9),
+        ] {
             let (mut sys, branch, st) = paper_branch(form);
             for q in branch.points.iter().step_by(37) {
                 let (s, dp) = linearised(&mut sys, q);
@@ -1597,15 +1758,20 @@ mod tests {
                         .collect();
                     let mut m = vec![zero; (n + 1) * (n + 1)];
                     let (mut step, mut dtv) = (vec![zero; n + 1], vec![zero; n]);
+                    let mut lu = ComplexLu::default();
                     let mut w = StepWork {
                         u: &u,
                         pv: &pv,
                         dtv: &mut dtv,
                         m: &mut m,
                         step: &mut step,
+                        lu: &mut lu,
                     };
                     let mut v1 = u.clone();
                     let d1 = ch.schur_step(s0, &mut v1, &mut w);
+                    if n >= CHORD_MIN_ORDER {
+                        chord_is_the_frozen_newton_step(&ch, s0, &u, d1.unwrap(), &v1, &mut w);
+                    }
                     let mut v2 = u.clone();
                     let d2 = ch.bordered_step(s0, &mut v2, &mut w);
                     let (d1, d2) = (d1.unwrap(), d2.unwrap());
@@ -1636,6 +1802,106 @@ mod tests {
             }
         }
         assert!(compared >= 50, "only {compared} exponents compared");
+    }
+
+    /// T(x) is real on the real axis (which the configuration test of a cluster there relies
+    /// on), and det T changes sign across every real Hill eigenvalue (from the dense
+    /// computation): first-order and AFT H = 5 points of the paper's branch.
+    #[test]
+    fn det_t_is_real_on_the_axis_and_changes_sign_at_real_eigenvalues() {
+        let mut crossings = 0;
+        for form in [crate::hbm::Form::Df, crate::hbm::Form::aft(5)] {
+            let (mut sys, branch, _) = paper_branch(form);
+            for q in branch.points.iter().step_by(11) {
+                let (s, dp) = linearised(&mut sys, q);
+                let ch = Characteristic::new(&s, q.param(), &dp);
+                let n = ch.order();
+                let (mut t, mut dt) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+                ch.eval(Complex64::new(-0.37, 0.0), &mut t, &mut dt);
+                assert!(
+                    t.iter().all(|z| z.im == 0.0),
+                    "T(x) not real at Ω = {}",
+                    q.param()
+                );
+                let eig = hill_eigenvalues(&s, q.param(), &dp).unwrap();
+                for (k, r) in eig.iter().enumerate() {
+                    if r.im.abs() > 1e-12 * (1.0 + r.norm()) {
+                        continue;
+                    }
+                    let gap = eig
+                        .iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != k)
+                        .map(|(_, z)| (z - r).norm())
+                        .fold(f64::INFINITY, f64::min);
+                    let delta = 1e-3 * gap;
+                    let (lo, hi) = (ch.real_det(r.re - delta), ch.real_det(r.re + delta));
+                    let (lo, hi) = (lo.unwrap(), hi.unwrap());
+                    assert!(lo * hi < 0.0, "Ω = {}: no sign change at {r}", q.param());
+                    crossings += 1;
+                }
+            }
+        }
+        assert!(crossings >= 30, "only {crossings} real eigenvalues checked");
+    }
+
+    /// After a Schur step from (s0, u) to (s0 + d1, v1), the chord step at (s1, v1) against the
+    /// bordered system of the first step solved densely by nalgebra:
+    /// `[[T(s0), T'(s0)·u], [uᴴ, 0]]·(δv, δs) = −(T(s1)·v1, uᴴv1 − 1)`.
+    fn chord_is_the_frozen_newton_step(
+        ch: &Characteristic,
+        s0: Complex64,
+        u: &[Complex64],
+        d1: Complex64,
+        v1: &[Complex64],
+        w: &mut StepWork,
+    ) {
+        let n = ch.order();
+        let zero = Complex64::new(0.0, 0.0);
+        let (mut t0, mut dt0) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        ch.eval(s0, &mut t0, &mut dt0);
+        let s1 = s0 + d1;
+        let (mut t1, mut dt1) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        ch.eval(s1, &mut t1, &mut dt1);
+        let uv = DVector::from_column_slice(u);
+        let v = DVector::from_column_slice(v1);
+        let mut j = DMatrix::zeros(n + 1, n + 1);
+        j.view_mut((0, 0), (n, n)).copy_from(&t0);
+        j.view_mut((0, n), (n, 1)).copy_from(&(&dt0 * &uv));
+        j.view_mut((n, 0), (1, n)).copy_from(&uv.adjoint());
+        let mut rhs = DVector::zeros(n + 1);
+        rhs.rows_mut(0, n).copy_from(&(-(&t1 * &v)));
+        rhs[n] = -(uv.dotc(&v) - Complex64::new(1.0, 0.0));
+        let want = j.lu().solve(&rhs).expect("the bordered matrix is regular");
+        // The chord step reads ∂P/∂λ·v at the current v from the workspace.
+        let dp = ch.dp.as_slice();
+        let pv: Vec<Complex64> = (0..n)
+            .map(|r| (0..n).fold(zero, |a, c| a + v1[c] * dp[c * n + r]))
+            .collect();
+        let StepWork {
+            dtv, step, lu, m, ..
+        } = w;
+        let mut w2 = StepWork {
+            u,
+            pv: &pv,
+            dtv,
+            m,
+            step,
+            lu,
+        };
+        let mut v2 = v1.to_vec();
+        let ds = ch.chord_step(s1, &mut v2, &mut w2).expect("a chord step");
+        // δs is small (the first step's error squared), and formed with the cancellation of
+        // uᴴv − 1: to rounding relative to s.
+        assert!(
+            (ds - want[n]).norm() <= 1e-13 * (1.0 + s1.norm()),
+            "δs {ds} vs {}",
+            want[n]
+        );
+        let dv = (0..n)
+            .map(|k| (v2[k] - v1[k] - want[k]).norm())
+            .fold(0.0, f64::max);
+        assert!(dv <= 1e-9, "δv differs by {dv}");
     }
 
     /// A step that fails in one piece and is taken in two halves ([`step`]) gives the dense
