@@ -48,10 +48,10 @@ pub(super) fn graze_value(ev: Event, lambda_min: f64, lambda_max: f64, b: f64) -
     }
 }
 
-/// The exponents continued along the iterates of an event location, each from the nearer of
-/// the latest iterate (restarted: the iterates jump back and forth) and the segment's first
-/// point (with its slope, for the linear predictor); the largest real part is the event
-/// function.
+/// The exponents continued along the iterates of an event location, each from the segment's
+/// first point (with its slope, for the linear predictor) unless the latest iterate is four
+/// times nearer (then from that one, restarted: the iterates jump back and forth, so there is
+/// no slope to extrapolate); the largest real part is the event function.
 #[derive(Default)]
 struct Chain {
     /// The exponents at the latest iterate.
@@ -63,7 +63,7 @@ struct Chain {
 
 impl Chain {
     /// The event function at `p`: the largest real part of the exponents continued from the
-    /// latest iterate (from `near` at the first).
+    /// latest iterate or from `near`, the segment's first point (see [`Chain`]).
     fn max_re(&mut self, sys: &mut Hbm, p: &Point, st: &StabilitySettings, near: &Track) -> f64 {
         // The latest iterate only when it is much nearer: from it the predictor is constant,
         // from the segment's start it extrapolates that point's slope.

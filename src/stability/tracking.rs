@@ -10,8 +10,9 @@
 //!
 //! whose roots `det T(s) = 0` are exactly the eigenvalues of the Hill companion matrix. A root
 //! known at one branch point is continued to the next by Newton's method on `T(s)·v = 0` with
-//! a normalisation (one (2H+2)-square complex LU per iteration instead of a dense eigenvalue
-//! computation of order 2·n·(2H+1)).
+//! a normalisation (one complex LU of order 2H+1 per iteration, through the Schur complement of
+//! the bordered system; from order 15 on, chord steps with the LU of the last Newton step
+//! follow it — instead of a dense eigenvalue computation of order 2·n·(2H+1)).
 //!
 //! # What is continued, and when it stands for the dense selection
 //! Not the selected exponents alone but every Hill eigenvalue the selection rule of
