@@ -65,14 +65,7 @@ impl Chain {
     /// The event function at `p`: the largest real part of the exponents continued from the
     /// latest iterate or from `near`, the segment's first point (see [`Chain`]).
     fn max_re(&mut self, sys: &mut Hbm, p: &Point, st: &StabilitySettings, near: &Track) -> f64 {
-        // The latest iterate only when it is much nearer: from it the predictor is constant,
-        // from the segment's start it extrapolates that point's slope.
-        let d = |t: &Track| (p.s - t.position()).abs();
-        let from = match &self.latest {
-            Some(l) if d(l) <= 0.25 * d(near) => l,
-            _ => near,
-        };
-        match stability_near(sys, p, st, Some(from)) {
+        match stability_near(sys, p, st, Some(self.start_for(p, near))) {
             Ok((t, _)) => {
                 let v = t.stability.max_re;
                 if self.seen.len() == 2 {
@@ -84,6 +77,17 @@ impl Chain {
                 v
             }
             Err(_) => f64::NAN,
+        }
+    }
+
+    /// The exponents to continue from to `p`: the latest iterate only when it is much nearer
+    /// than `near` (from it the predictor is constant, from the segment's start it
+    /// extrapolates that point's slope).
+    fn start_for<'t>(&'t self, p: &Point, near: &'t Track) -> &'t Track {
+        let d = |t: &Track| (p.s - t.position()).abs();
+        match &self.latest {
+            Some(l) if d(l) <= 0.25 * d(near) => l,
+            _ => near,
         }
     }
 
@@ -166,8 +170,9 @@ pub(super) fn events_between(
         let stability = match chain.at(&p) {
             Some(known) => known.clone(),
             None => {
-                let from = chain.latest.as_ref().unwrap_or(near);
-                stability_near(sys, &p, &st, Some(from))?.0.stability
+                stability_near(sys, &p, &st, Some(chain.start_for(&p, near)))?
+                    .0
+                    .stability
             }
         };
         let mut sp = point_of(sys, &p, stability, true);

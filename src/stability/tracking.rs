@@ -266,8 +266,9 @@ impl<'a> Characteristic<'a> {
 
     /// `T(s)` into `t`, row-major with row stride `w` (so that it can fill the bordered
     /// matrix of Newton's method in place; nothing when `t` is empty, for a chord step's
-    /// residual), and `dT/ds` as a matrix of the same layout or only applied to a vector (`dT/ds·v = A'·v + B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per
-    /// harmonic, which is all Newton's method needs).
+    /// residual), and `dT/ds` as a matrix of the same layout or only applied to a vector
+    /// (`dT/ds·v = A'·v + B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per harmonic, which is all
+    /// Newton's method needs), or instead `T·v` the same way.
     fn eval_into(&self, s: Complex64, t: &mut [Complex64], w: usize, mut d: Derivative<'_>) {
         let n = self.order();
         let dp = self.dp.as_slice();
@@ -437,13 +438,14 @@ impl<'a> Characteristic<'a> {
                 if newton_steps > MAX_NEWTON {
                     return None;
                 }
-                match self.schur_step(s, v, &mut w) {
-                    Some(ds) => {
-                        chord = n >= CHORD_MIN_ORDER;
-                        ds
-                    }
-                    None => self.bordered_step(s, v, &mut w)?,
-                }
+                // Chord steps follow a Schur step only: the bordered step keeps no factors
+                // (and overwrites the kept x).
+                let (ds, kept) = match self.schur_step(s, v, &mut w) {
+                    Some(ds) => (ds, n >= CHORD_MIN_ORDER),
+                    None => (self.bordered_step(s, v, &mut w)?, false),
+                };
+                chord = kept;
+                ds
             };
             s += ds;
             if !(s.re.is_finite() && s.im.is_finite()) {
