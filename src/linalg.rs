@@ -417,6 +417,34 @@ pub fn determinant_complex(a: &mut [Complex64], n: usize) -> Option<Complex64> {
     (det.re.is_finite() && det.im.is_finite()).then_some(if odd { -det } else { det })
 }
 
+/// `adj(a)·b` and `det a` for the 3 × 3 complex row-major matrix `a`, by cofactors: the
+/// solution of `a·x = b` is their quotient, but the pair stays finite and smooth where `a` is
+/// singular, which Newton's method for a null vector of `a` approaches by design (the
+/// first-order form's characteristic matrix, docs/model.md §5.3). A third of the work of the
+/// pivoted elimination at this order.
+pub fn adjugate_apply3(a: &[Complex64], b: &[Complex64]) -> ([Complex64; 3], Complex64) {
+    let &[a00, a01, a02, a10, a11, a12, a20, a21, a22] = a else {
+        unreachable!("adjugate_apply3: a is not 3 × 3")
+    };
+    // Cofactors C_rc; adj(a) is their transpose.
+    let c00 = a11 * a22 - a12 * a21;
+    let c01 = a12 * a20 - a10 * a22;
+    let c02 = a10 * a21 - a11 * a20;
+    let c10 = a02 * a21 - a01 * a22;
+    let c11 = a00 * a22 - a02 * a20;
+    let c12 = a01 * a20 - a00 * a21;
+    let c20 = a01 * a12 - a02 * a11;
+    let c21 = a02 * a10 - a00 * a12;
+    let c22 = a00 * a11 - a01 * a10;
+    let det = a00 * c00 + a01 * c01 + a02 * c02;
+    let x = [
+        c00 * b[0] + c10 * b[1] + c20 * b[2],
+        c01 * b[0] + c11 * b[1] + c21 * b[2],
+        c02 * b[0] + c12 * b[1] + c22 * b[2],
+    ];
+    (x, det)
+}
+
 /// Solves `a·x = b` for the `n × n` real column-major matrix `a` (nalgebra's layout) by LU
 /// factorisation with partial pivoting, in place (`a` is overwritten by its factors, `b` by
 /// `x`): the Newton and tangent solves of the continuation (docs/model.md §4), which run for
@@ -885,6 +913,45 @@ mod tests {
         assert_eq!(perm([1, 0, 2]), Some(-one));
         let mut singular = vec![one; 4];
         assert_eq!(determinant_complex(&mut singular, 2), None);
+    }
+
+    /// adj(a)·b and det a at order 3 against the pivoted solve and nalgebra's determinant on
+    /// random matrices, and at a singular matrix (rank 2): det 0 and adj(a)·b in its null space.
+    #[test]
+    fn the_adjugate_is_the_solve_times_the_determinant() {
+        let mut seed = 5u64;
+        let rand = |seed: &mut u64| Complex64::new(lcg(seed), lcg(seed));
+        for _ in 0..20 {
+            let a: Vec<Complex64> = (0..9).map(|_| rand(&mut seed)).collect();
+            let b: Vec<Complex64> = (0..3).map(|_| rand(&mut seed)).collect();
+            let (adj_b, det) = adjugate_apply3(&a, &b);
+            let want = nalgebra::DMatrix::from_row_slice(3, 3, &a).determinant();
+            assert!(
+                (det - want).norm() <= 1e-13 * (1.0 + want.norm()),
+                "{det} vs {want}"
+            );
+            let mut x = b.clone();
+            assert!(solve_complex(&mut a.clone(), 3, &mut x));
+            for (p, q) in adj_b.iter().zip(&x) {
+                assert!(
+                    (p - q * det).norm() <= 1e-12 * (1.0 + (q * det).norm()),
+                    "{p} vs {q}"
+                );
+            }
+        }
+        // Third row = first + second: singular (rank 2).
+        let mut a: Vec<Complex64> = (0..6).map(|_| rand(&mut seed)).collect();
+        let third: Vec<Complex64> = (0..3).map(|c| a[c] + a[3 + c]).collect();
+        a.extend(third);
+        let b: Vec<Complex64> = (0..3).map(|_| rand(&mut seed)).collect();
+        let (y, det) = adjugate_apply3(&a, &b);
+        assert!(det.norm() <= 1e-14, "{det}");
+        let ay: Vec<Complex64> = (0..3)
+            .map(|r| (0..3).map(|c| a[r * 3 + c] * y[c]).sum())
+            .collect();
+        let scale = y.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        assert!(scale > 1e-3, "adj(a)·b vanished: {y:?}");
+        assert!(ay.iter().all(|z| z.norm() <= 1e-13 * scale), "{ay:?}");
     }
 
     /// The real LU solve against nalgebra's `LU`, bit for bit: random matrices (pivoting at

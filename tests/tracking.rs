@@ -197,6 +197,23 @@ fn continued_exponents_equal_the_dense_ones_through_band_edge_splits() {
     compare_sweeps(&model, cfg);
 }
 
+/// A root of the first-order form's whole set (12 Hill eigenvalues; the mirror conj(s) + iΩ of a
+/// root near the band edge is not among them) passing the band edge alone, as it does on the
+/// b plane's rows near Ω ≈ 0.6 and 1.2: continued through (docs/model.md §5.3) instead of
+/// being rejected as a strip root arriving at the edge alone, with the dense exponents at
+/// every point. The b = 2 row of `problems/plane_b.toml`, with the map's row steps.
+#[test]
+fn a_whole_set_root_passes_the_band_edge_alone() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/plane_b.toml");
+    let p = gearopt::config::load_problem(&path, &[]).unwrap();
+    let cfg = p.map.as_ref().expect("a map plane").row_sweep();
+    let model = p.model.with(gearopt::model::Param::B, 2.0);
+    let continued = compare_sweeps(&model, cfg);
+    // Of the 188 points, 173 compared points continued (165 while the strip's band-edge rule
+    // was applied to the whole set too: each root at the edge cost a dense restart).
+    assert!(continued >= 171, "{continued} points continued");
+}
+
 /// A Hill matrix of fewer harmonics than the solution (`stability.hill_harmonics`), whose
 /// poorer copies put band-edge roots further from the edge.
 #[test]

@@ -54,7 +54,9 @@
 use super::{conj_tol, StabilitySettings};
 use super::{hill_eigenvalues, select, Stability, StabilityError};
 use crate::hbm::basis;
-use crate::linalg::{determinant_complex, log_det_derivative, solve_complex, ComplexLu};
+use crate::linalg::{
+    adjugate_apply3, determinant_complex, log_det_derivative, solve_complex, ComplexLu,
+};
 use crate::model::Structure;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -269,15 +271,35 @@ impl<'a> Characteristic<'a> {
     /// residual), and `dT/ds` as a matrix of the same layout or only applied to a vector
     /// (`dT/ds·v = A'·v + B'·(∂P/∂λ·v)` costs O(n²) once and O(n) per harmonic, which is all
     /// Newton's method needs), or instead `T·v` the same way.
-    fn eval_into(&self, s: Complex64, t: &mut [Complex64], w: usize, mut d: Derivative<'_>) {
-        let n = self.order();
+    fn eval_into(&self, s: Complex64, t: &mut [Complex64], w: usize, d: Derivative<'_>) {
+        // The orders of the first-order form and AFT H = 5, 9 compiled for their size (the
+        // loops unroll; the same operations in the same order, hence the same values).
+        match self.order() {
+            3 => self.eval_sized(3, s, t, w, d),
+            11 => self.eval_sized(11, s, t, w, d),
+            19 => self.eval_sized(19, s, t, w, d),
+            n => self.eval_sized(n, s, t, w, d),
+        }
+    }
+
+    /// [`Self::eval_into`] at order `n` (a constant where it is inlined).
+    #[inline(always)]
+    fn eval_sized(
+        &self,
+        n: usize,
+        s: Complex64,
+        t: &mut [Complex64],
+        w: usize,
+        mut d: Derivative<'_>,
+    ) {
         let dp = self.dp.as_slice();
         let h = basis::harmonics_of(n);
-        let i = Complex64::i();
         let zero = Complex64::new(0.0, 0.0);
         let block = |p: Complex64, m: Complex64| -> [[Complex64; 2]; 2] {
             let (sum, dif) = ((p + m) * 0.5, (p - m) * 0.5);
-            [[sum, -i * dif], [i * dif, sum]]
+            // i·dif as a rotation (the product with i costs four multiplications).
+            let idif = Complex64::new(-dif.im, dif.re);
+            [[sum, -idif], [idif, sum]]
         };
         for k in 0..=h {
             if k == 0 {
@@ -514,7 +536,8 @@ impl<'a> Characteristic<'a> {
     /// solved by its Schur complement, one order smaller: with x = T⁻¹·T'v its solution is
     /// δs = −1/(uᴴx), v + δv = x/(uᴴx) (T·v drops out). T is nearly singular there by design
     /// (inverse iteration); `None`, with v untouched, where it is singular to working precision
-    /// (s a root to the last bit), for the bordered step to take over.
+    /// (s a root to the last bit), for the bordered step to take over. At order 3 through
+    /// `adj T = det T·T⁻¹` instead (docs/model.md §5.3), which stays finite there.
     fn schur_step(&self, s: Complex64, v: &mut [Complex64], w: &mut StepWork) -> Option<Complex64> {
         let StepWork {
             u,
@@ -527,6 +550,24 @@ impl<'a> Characteristic<'a> {
         let n = self.order();
         let zero = Complex64::new(0.0, 0.0);
         self.eval_into(s, m, n, Derivative::Applied(v, pv, dtv));
+        if n == 3 {
+            // The first-order form: x̃ = adj(T)·T'v = det T·x, so δs = −det T/(uᴴx̃) and
+            // v + δv = x̃/(uᴴx̃), finite where T is singular (s a root to the last bit).
+            let (xt, det) = adjugate_apply3(&m[..9], dtv);
+            let ux = conj_dot(u, &xt);
+            if !(ux != zero && ux.re.is_finite() && ux.im.is_finite()) {
+                return None;
+            }
+            let inv = 1.0 / ux;
+            let ds = -det * inv;
+            if !(ds.re.is_finite() && ds.im.is_finite()) {
+                return None;
+            }
+            for (vr, &xr) in v.iter_mut().zip(xt.iter()) {
+                *vr = xr * inv;
+            }
+            return Some(ds);
+        }
         let x = &mut step[..n];
         x.copy_from_slice(dtv);
         // The factors are kept where chord steps follow (the solve is `solve_complex`'s to the
@@ -676,7 +717,9 @@ struct Root {
     /// A band-edge root that is its own mirror `conj(s) + iΩ` (a real negative multiplier).
     /// Established by the dense computation or by a cluster solve at a coalescence, never by
     /// a root arriving at the edge alone: a pair that splits into two such roots between two
-    /// points would otherwise leave one of them out of the set.
+    /// points would otherwise leave one of them out of the strip's set. (In a whole set,
+    /// [`Coverage::All`], it is kept as found; the strip's flags are set anew when the set
+    /// goes back to the strip.)
     edge: bool,
 }
 
@@ -1065,7 +1108,8 @@ fn roots_of(
         })
         .collect();
     let mut vectors = Vectors::for_roots(guesses.len(), ch.order());
-    let mut roots = solve_roots(&ch, &guesses, omega, &mut vectors)?;
+    let strip = coverage == Coverage::Strip;
+    let mut roots = solve_roots(&ch, &guesses, omega, strip, &mut vectors)?;
     mark_band_edge(&mut roots, omega);
     // Every root of T must be an eigenvalue the dense computation found.
     let found = roots.iter().all(|r| {
@@ -1097,16 +1141,18 @@ struct Guess<'a> {
 /// solved for all its roots at once ([`aberth`]): near a coalescence (a complex pair meeting
 /// on the real axis or at the band edge and splitting into two real multipliers) Newton's
 /// method for one root converges slowly or to the neighbour. The others are refined one by one.
-/// `None` when a root is not found. About 130 lines: the cluster grouping, the Aberth solve and
-/// the one-by-one refinement share the guess bookkeeping.
+/// `None` when a root is not found. `strip`: the roots are the strip's (band-edge roles kept,
+/// see [`isolated`]), not a whole set. About 130 lines: the cluster grouping, the Aberth solve
+/// and the one-by-one refinement share the guess bookkeeping.
 fn solve_roots(
     ch: &Characteristic,
     guesses: &[Guess],
     omega: f64,
+    strip: bool,
     vectors: &mut Vectors,
 ) -> Option<Vec<Root>> {
     let mut work = CLUSTERS.take();
-    let roots = solve_roots_in(&mut work, ch, guesses, omega, vectors);
+    let roots = solve_roots_in(&mut work, ch, guesses, omega, strip, vectors);
     CLUSTERS.give_back(work);
     roots
 }
@@ -1117,6 +1163,7 @@ fn solve_roots_in(
     ch: &Characteristic,
     guesses: &[Guess],
     omega: f64,
+    strip: bool,
     vectors: &mut Vectors,
 ) -> Option<Vec<Root>> {
     let t = 2.0 * PI / omega;
@@ -1171,7 +1218,7 @@ fn solve_roots_in(
                 continue;
             }
             if members.len() == 1 {
-                if let Some(r) = isolated(ch, &guesses[pts[k].0], omega, vectors) {
+                if let Some(r) = isolated(ch, &guesses[pts[k].0], omega, strip, vectors) {
                     roots.push(r);
                     continue;
                 }
@@ -1377,7 +1424,13 @@ fn aberth(ch: &Characteristic, z: &mut [Complex64], mode: Mode) -> bool {
 
 /// One root on its own: bordered Newton from the prediction, or from the previous root if that
 /// fails; a complex root must stay off the real axis and a real one on it.
-fn isolated(ch: &Characteristic, g: &Guess, omega: f64, vectors: &mut Vectors) -> Option<Root> {
+fn isolated(
+    ch: &Characteristic,
+    g: &Guess,
+    omega: f64,
+    strip: bool,
+    vectors: &mut Vectors,
+) -> Option<Root> {
     let real = g.s.im == 0.0;
     let fresh;
     let v0 = match g.v {
@@ -1418,9 +1471,11 @@ fn isolated(ch: &Characteristic, g: &Guess, omega: f64, vectors: &mut Vectors) -
         }
         (false, false) => (root, g.back, true),
     };
-    // A root keeps its band-edge role: one arriving at the edge alone may have left a partner
-    // behind (see [`Root::edge`]), and a band-edge root leaves the edge only with its partner.
-    if on_edge(s, omega) != g.edge {
+    // In the strip a root keeps its band-edge role: one arriving at the edge alone may have
+    // left a partner behind (see [`Root::edge`]), and a band-edge root leaves the edge only
+    // with its partner. A whole set is complete by its count instead (and its truncated Hill
+    // matrix need not hold a root's mirror at all): there a root passes the edge alone.
+    if strip && on_edge(s, omega) != g.edge {
         return None;
     }
     let changed = match (g.v, v_step) {
@@ -1521,8 +1576,8 @@ fn step_once(
         })
         .collect();
     let mut vectors = Vectors::for_roots(guesses.len(), ch.order());
-    let mut roots = solve_roots(&ch, &guesses, omega, &mut vectors)?;
     let strip = prev.coverage == Coverage::Strip;
+    let mut roots = solve_roots(&ch, &guesses, omega, strip, &mut vectors)?;
     if strip {
         add_mirrors(&ch, &mut roots, &mut vectors, omega, st)?;
         let limit = drop_above(omega, st);
