@@ -420,8 +420,8 @@ pub fn determinant_complex(a: &mut [Complex64], n: usize) -> Option<Complex64> {
 /// `adj(a)·b` and `det a` for the 3 × 3 complex row-major matrix `a`, by cofactors: the
 /// solution of `a·x = b` is their quotient, but the pair stays finite and smooth where `a` is
 /// singular, which Newton's method for a null vector of `a` approaches by design (the
-/// first-order form's characteristic matrix, docs/model.md §5.3). A third of the work of the
-/// pivoted elimination at this order.
+/// first-order form's characteristic matrix, docs/model.md §5.3). About 40 % fewer
+/// instructions than the pivoted elimination at this order (measured: 400 against 700).
 pub fn adjugate_apply3(a: &[Complex64], b: &[Complex64]) -> ([Complex64; 3], Complex64) {
     let &[a00, a01, a02, a10, a11, a12, a20, a21, a22] = a else {
         unreachable!("adjugate_apply3: a is not 3 × 3")
@@ -952,6 +952,32 @@ mod tests {
         let scale = y.iter().map(|z| z.norm()).fold(0.0, f64::max);
         assert!(scale > 1e-3, "adj(a)·b vanished: {y:?}");
         assert!(ay.iter().all(|z| z.norm() <= 1e-13 * scale), "{ay:?}");
+        // Nearly singular (as T near a root): Newton's step δs = −1/(uᴴx), x = a⁻¹b, and its
+        // vector x/(uᴴx), formed from the pivoted solve and from the adjugate (δs ≈ ε).
+        for eps in [1e-6, 1e-10] {
+            let mut near = a.clone();
+            near[8] += Complex64::new(eps, 0.5 * eps);
+            let u: Vec<Complex64> = (0..3).map(|_| rand(&mut seed)).collect();
+            let dot =
+                |p: &[Complex64]| -> Complex64 { u.iter().zip(p).map(|(a, b)| a.conj() * b).sum() };
+            let mut x = b.clone();
+            assert!(solve_complex(&mut near.clone(), 3, &mut x));
+            let (xt, det) = adjugate_apply3(&near, &b);
+            let (ds_lu, ds_adj) = (-1.0 / dot(&x), -det / dot(&xt));
+            // Both to the working precision of the root, |a|·1e-16 (relative to δs itself
+            // both lose cond(a)·1e-16).
+            assert!(
+                (ds_lu - ds_adj).norm() <= 1e-14,
+                "ε = {eps}: {ds_lu} vs {ds_adj}"
+            );
+            for (p, q) in x.iter().zip(&xt) {
+                let (p, q) = (p / dot(&x), q / dot(&xt));
+                assert!(
+                    (p - q).norm() <= 1e-6 * (1.0 + p.norm()),
+                    "ε = {eps}: {p} vs {q}"
+                );
+            }
+        }
     }
 
     /// The real LU solve against nalgebra's `LU`, bit for bit: random matrices (pivoting at

@@ -218,7 +218,8 @@ struct StepWork<'a> {
     dtv: &'a mut [Complex64],
     /// (n+1)² values: T, or the bordered matrix.
     m: &'a mut [Complex64],
-    /// n+1 values; after a Schur step its first n hold x = T⁻¹·T'v, for the chord steps.
+    /// n+1 values; after a Schur step from order [`CHORD_MIN_ORDER`] on its first n hold
+    /// x = T⁻¹·T'v, for the chord steps.
     step: &'a mut [Complex64],
     /// The factors of T at the last Schur step.
     lu: &'a mut ComplexLu,
@@ -717,9 +718,10 @@ struct Root {
     /// A band-edge root that is its own mirror `conj(s) + iΩ` (a real negative multiplier).
     /// Established by the dense computation or by a cluster solve at a coalescence, never by
     /// a root arriving at the edge alone: a pair that splits into two such roots between two
-    /// points would otherwise leave one of them out of the strip's set. (In a whole set,
-    /// [`Coverage::All`], it is kept as found; the strip's flags are set anew when the set
-    /// goes back to the strip.)
+    /// points would otherwise leave one of them out of the strip's set. (A whole set,
+    /// [`Coverage::All`], is complete by its count: neither band-edge rule applies to it, and
+    /// its flags only choose a band-edge cluster's second start; they are set anew when the
+    /// set goes back to the strip.)
     edge: bool,
 }
 
@@ -1272,14 +1274,15 @@ fn solve_roots_in(
                 if !z.iter().all(|w| near_guesses(*w, &start, omega)) {
                     return None;
                 }
-                // Band-edge roots appear or disappear two at a time, from a root and its mirror
-                // meeting at the edge (the cluster of the two), or the reverse.
+                // In the strip, band-edge roots appear or disappear two at a time, from a root
+                // and its mirror meeting at the edge (the cluster of the two), or the reverse
+                // (a whole set is complete by its count instead, see `isolated`).
                 let edge = own_mirrors(&z, omega);
                 let (e_in, e_out) = (
                     idx.iter().filter(|&&i| guesses[i].edge).count(),
                     edge.iter().filter(|&&e| e).count(),
                 );
-                if e_in != e_out && !(z.len() == 2 && e_in.abs_diff(e_out) == 2) {
+                if strip && e_in != e_out && !(z.len() == 2 && e_in.abs_diff(e_out) == 2) {
                     return None;
                 }
                 roots.extend(z.into_iter().zip(edge).map(|(s, edge)| Root {
