@@ -551,45 +551,41 @@ impl<'a> Characteristic<'a> {
         let n = self.order();
         let zero = Complex64::new(0.0, 0.0);
         self.eval_into(s, m, n, Derivative::Applied(v, pv, dtv));
-        if n == 3 {
-            // The first-order form: x̃ = adj(T)·T'v = det T·x, so δs = −det T/(uᴴx̃) and
-            // v + δv = x̃/(uᴴx̃), finite where T is singular (s a root to the last bit).
-            let (xt, det) = adjugate_apply3(&m[..9], dtv);
-            let ux = conj_dot(u, &xt);
-            if !(ux != zero && ux.re.is_finite() && ux.im.is_finite()) {
-                return None;
-            }
-            let inv = 1.0 / ux;
-            let ds = -det * inv;
-            if !(ds.re.is_finite() && ds.im.is_finite()) {
-                return None;
-            }
-            for (vr, &xr) in v.iter_mut().zip(xt.iter()) {
-                *vr = xr * inv;
-            }
-            return Some(ds);
-        }
+        // x = T⁻¹·T'v up to a scale: at order 3 (the first-order form) x̃ = adj(T)·T'v =
+        // det T·x, so δs = −det T/(uᴴx̃) and v + δv = x̃/(uᴴx̃), finite where T is singular (s a
+        // root to the last bit); otherwise by elimination, the scale 1.
         let x = &mut step[..n];
-        x.copy_from_slice(dtv);
-        // The factors are kept where chord steps follow (the solve is `solve_complex`'s to the
-        // bit either way).
-        let solved = if n >= CHORD_MIN_ORDER {
-            lu.factor(&m[..n * n], n) && lu.solve(x)
+        let scale = if n == 3 {
+            let (xt, det) = adjugate_apply3(&m[..9], dtv);
+            x.copy_from_slice(&xt);
+            det
         } else {
-            solve_complex(&mut m[..n * n], n, x)
+            x.copy_from_slice(dtv);
+            // The factors are kept where chord steps follow (the solve is `solve_complex`'s to
+            // the bit either way).
+            let solved = if n >= CHORD_MIN_ORDER {
+                lu.factor(&m[..n * n], n) && lu.solve(x)
+            } else {
+                solve_complex(&mut m[..n * n], n, x)
+            };
+            if !solved {
+                return None;
+            }
+            Complex64::new(1.0, 0.0)
         };
-        if !solved {
-            return None;
-        }
         let ux = conj_dot(u, x);
         if !(ux != zero && ux.re.is_finite() && ux.im.is_finite()) {
             return None;
         }
         let inv = 1.0 / ux;
+        let ds = -scale * inv;
+        if !(ds.re.is_finite() && ds.im.is_finite()) {
+            return None;
+        }
         for (vr, &xr) in v.iter_mut().zip(x.iter()) {
             *vr = xr * inv;
         }
-        Some(-inv)
+        Some(ds)
     }
 
     /// Newton's step for [`Self::refine_to`] on the bordered system
