@@ -9,6 +9,50 @@
 
 use num_complex::Complex64;
 
+/// Whether this CPU has AVX2 and FMA (x86-64; std detects them once, then a relaxed load).
+#[inline]
+pub(crate) fn has_wide() -> bool {
+    #[cfg(test)]
+    if tests::PORTABLE.with(|p| p.get()) {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// `$e` evaluated by code compiled for AVX2 + FMA where the CPU has them ([`has_wide`]), else by
+/// the portable build. The same operations in the same order, so the same values to the bit:
+/// the loops vectorise over independent elements only, and Rust never fuses `a·b + c` into one
+/// rounding on its own (docs/model.md §5.1).
+macro_rules! wide {
+    ($e:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2,fma")]
+            fn run<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            if $crate::linalg::has_wide() {
+                // SAFETY: `run` needs AVX2 and FMA, which this CPU has (checked just now).
+                unsafe { run(|| $e) }
+            } else {
+                $e
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $e
+        }
+    }};
+}
+pub(crate) use wide;
+
 /// The QR iteration did not converge.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("QR iteration did not converge for a {n}×{n} matrix")]
@@ -23,9 +67,11 @@ pub fn eigenvalues(a: &mut [f64], n: usize) -> Result<Vec<Complex64>, EigenError
     if n == 0 {
         return Ok(out);
     }
-    balance(a, n);
-    hessenberg(a, n);
-    hqr(a, n, &mut out)?;
+    wide!({
+        balance(a, n);
+        hessenberg(a, n);
+        hqr(a, n, &mut out)
+    })?;
     Ok(out)
 }
 
@@ -44,11 +90,13 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
     // The orders 2H+1 of the Newton solves (first order; AFT H = 5, 9) compiled for their
     // size, so that the loops unroll: the same operations in the same order, hence the same
     // results.
+    // From order 11 on for AVX2 too (at order 3 the dispatch costs more than it saves).
     match (n, m) {
         (3, 1) => eliminate_one::<3>(a, b),
-        (11, 1) => eliminate_one::<11>(a, b),
-        (19, 1) => eliminate_one::<19>(a, b),
-        _ => eliminate(a, n, b, m).is_some(),
+        (11, 1) => wide!(eliminate_one::<11>(a, b)),
+        (19, 1) => wide!(eliminate_one::<19>(a, b)),
+        _ if n < 8 => eliminate(a, n, b, m).is_some(),
+        _ => wide!(eliminate(a, n, b, m).is_some()),
     }
 }
 
@@ -87,21 +135,21 @@ impl ComplexLu {
         self.lre.resize(n * n, 0.0);
         self.lim.resize(n * n, 0.0);
         // Compiled for the orders of the chord steps, so that the loops unroll.
-        match n {
+        wide!(match n {
             15 => factor_rows(self, 15),
             19 => factor_rows(self, 19),
             _ => factor_rows(self, n),
-        }
+        })
     }
 
     /// Solve `a·x = b` in place with the factors; `false` if x is not finite.
     pub fn solve(&self, b: &mut [Complex64]) -> bool {
         assert_eq!(b.len(), self.n);
-        match self.n {
+        wide!(match self.n {
             15 => self.solve_rows(b, 15),
             19 => self.solve_rows(b, 19),
             n => self.solve_rows(b, n),
-        }
+        })
     }
 
     #[inline(always)]
@@ -370,6 +418,15 @@ fn eliminate(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> Op
 /// against 4n³/3 for the solve with the n columns of A'. `None` when a pivot is zero or not
 /// finite.
 pub fn log_det_derivative(a: &mut [Complex64], d: &mut [Complex64], n: usize) -> Option<Complex64> {
+    if n < 8 {
+        log_det_derivative_of(a, d, n)
+    } else {
+        wide!(log_det_derivative_of(a, d, n))
+    }
+}
+
+#[inline(always)]
+fn log_det_derivative_of(a: &mut [Complex64], d: &mut [Complex64], n: usize) -> Option<Complex64> {
     assert_eq!(a.len(), n * n);
     assert_eq!(d.len(), n * n);
     let mut sum = Complex64::new(0.0, 0.0);
@@ -453,6 +510,16 @@ pub fn adjugate_apply3(a: &[Complex64], b: &[Complex64]) -> ([Complex64; 3], Com
 /// reciprocal pivot; updates `a − l·u` as `a + (−l)·u`), so the results are identical to the
 /// last bit. `false` when a pivot is zero (singular).
 pub fn lu_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+    // The first-order form's order 3 without the dispatch (it would cost more than it saves).
+    if n < 8 {
+        lu_solve_of(a, n, b)
+    } else {
+        wide!(lu_solve_of(a, n, b))
+    }
+}
+
+#[inline(always)]
+fn lu_solve_of(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     assert_eq!(a.len(), n * n);
     assert_eq!(b.len(), n);
     for i in 0..n {
@@ -509,6 +576,7 @@ pub fn lu_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
 }
 
 /// Diagonal similarity scaling by powers of two so that rows and columns have comparable norms.
+#[inline(always)]
 fn balance(a: &mut [f64], n: usize) {
     const RADIX: f64 = 2.0;
     let sqrdx = RADIX * RADIX;
@@ -552,6 +620,7 @@ fn balance(a: &mut [f64], n: usize) {
 }
 
 /// Householder reduction to upper Hessenberg form (similarity transform).
+#[inline(always)]
 fn hessenberg(a: &mut [f64], n: usize) {
     let mut v = vec![0.0; n];
     let mut w = vec![0.0; n];
@@ -621,6 +690,7 @@ fn sign(a: f64, b: f64) -> f64 {
 /// Long (≈ 150 lines) on purpose: deflation search, exceptional shifts, the double-shift bulge
 /// chase and the 2 × 2 block solve share the active-window indices of one iteration; split
 /// apart they would pass half a dozen indices and the matrix between them.
+#[inline(always)]
 fn hqr(a: &mut [f64], n: usize, out: &mut Vec<Complex64>) -> Result<(), EigenError> {
     let idx = |i: usize, j: usize| i * n + j;
     let eps = f64::EPSILON;
@@ -795,8 +865,81 @@ fn hqr(a: &mut [f64], n: usize, out: &mut Vec<Complex64>) -> Result<(), EigenErr
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    std::thread_local! {
+        /// This thread takes the portable code of every [`wide!`] kernel.
+        pub(crate) static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    /// `f()` by the portable build of the kernels and by the AVX2 + FMA build (the same one
+    /// twice on a processor without them).
+    pub(crate) fn both_builds<R>(f: impl Fn() -> R) -> (R, R) {
+        PORTABLE.with(|p| p.set(true));
+        let portable = f();
+        PORTABLE.with(|p| p.set(false));
+        (portable, f())
+    }
+
+    pub(crate) fn bits_of(v: &[Complex64]) -> Vec<(u64, u64)> {
+        v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect()
+    }
+
+    /// Every kernel with a wide build gives the portable build's values to the bit
+    /// (docs/model.md §5.1): the eigenvalues, the complex solves at the fixed orders and
+    /// another (one and several right-hand sides), the kept factors, the logarithmic
+    /// derivative of the determinant and the real LU solve.
+    #[test]
+    fn the_wide_kernels_are_the_portable_ones_to_the_bit() {
+        let mut seed = 11u64;
+        let mut cmat = |n: usize| -> Vec<Complex64> {
+            (0..n)
+                .map(|_| Complex64::new(lcg(&mut seed), lcg(&mut seed)))
+                .collect()
+        };
+        for n in [3, 7, 8, 11, 15, 19, 23] {
+            let a = cmat(n * n);
+            let d = cmat(n * n);
+            let b = cmat(n * 3);
+            let (p, w) = both_builds(|| {
+                let mut one = b[..n].to_vec();
+                let ok1 = solve_complex(&mut a.clone(), n, &mut one);
+                let mut many = b.clone();
+                let ok3 = solve_complex_many(&mut a.clone(), n, &mut many, 3);
+                let mut lu = ComplexLu::default();
+                let mut kept = b[..n].to_vec();
+                let okk = lu.factor(&a, n) && lu.solve(&mut kept);
+                let ld = log_det_derivative(&mut a.clone(), &mut d.clone(), n);
+                (
+                    ok1,
+                    ok3,
+                    okk,
+                    bits_of(&one),
+                    bits_of(&many),
+                    bits_of(&kept),
+                    ld.map(|z| bits_of(&[z])),
+                )
+            });
+            assert!(
+                p.0 && p.1 && p.2 && p.6.is_some(),
+                "n = {n}: a random matrix is regular"
+            );
+            assert_eq!(p, w, "n = {n}");
+        }
+        for n in [6, 8, 20, 76] {
+            let a: Vec<f64> = (0..n * n).map(|_| lcg(&mut seed)).collect();
+            let b: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
+            let (p, w) = both_builds(|| {
+                let eig = eigenvalues(&mut a.clone(), n).map(|e| bits_of(&e));
+                let mut x = b.clone();
+                let ok = lu_solve(&mut a.clone(), n, &mut x);
+                (eig, ok, x.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            });
+            assert!(p.0.as_ref().is_ok_and(|e| e.len() == n) && p.1, "n = {n}");
+            assert_eq!(p, w, "n = {n}");
+        }
+    }
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed

@@ -274,12 +274,14 @@ impl<'a> Characteristic<'a> {
     /// Newton's method needs), or instead `T·v` the same way.
     fn eval_into(&self, s: Complex64, t: &mut [Complex64], w: usize, d: Derivative<'_>) {
         // The orders of the first-order form and AFT H = 5, 9 compiled for their size (the
-        // loops unroll; the same operations in the same order, hence the same values).
+        // loops unroll; the same operations in the same order, hence the same values); from
+        // AFT H = 5 on for AVX2 too (at order 3 the dispatch costs more than it saves).
+        use crate::linalg::wide;
         match self.order() {
             3 => self.eval_sized(3, s, t, w, d),
-            11 => self.eval_sized(11, s, t, w, d),
-            19 => self.eval_sized(19, s, t, w, d),
-            n => self.eval_sized(n, s, t, w, d),
+            11 => wide!(self.eval_sized(11, s, t, w, d)),
+            19 => wide!(self.eval_sized(19, s, t, w, d)),
+            n => wide!(self.eval_sized(n, s, t, w, d)),
         }
     }
 
@@ -1768,6 +1770,12 @@ mod tests {
         (sys, branch, cfg.stability)
     }
 
+    /// The paper's forms with continued exponents of the orders 3, 11 and 19.
+    fn paper_forms() -> [crate::hbm::Form; 3] {
+        use crate::hbm::Form;
+        [Form::Df, Form::aft(5), Form::aft(9)]
+    }
+
     /// The structure and ∂P/∂λ of a branch point, owned.
     fn linearised(
         sys: &mut crate::hbm::Hbm,
@@ -1775,6 +1783,39 @@ mod tests {
     ) -> (Structure, DMatrix<f64>) {
         let (s, dp) = sys.linearisation(q.x());
         (s.clone(), dp.clone())
+    }
+
+    /// The characteristic matrix, a dense start and a continued step give the same values to
+    /// the bit by the portable and the AVX2 + FMA build of the kernels (docs/model.md §5.1),
+    /// along the paper's first-order, AFT H = 5 and H = 9 branches.
+    #[test]
+    fn both_builds_of_the_kernels_continue_the_same_exponents() {
+        let bits = crate::linalg::tests::bits_of;
+        let mut steps = 0;
+        for form in paper_forms() {
+            let (mut sys, branch, st) = paper_branch(form);
+            for w in branch.points.windows(2).step_by(41) {
+                let (s0, dp0) = linearised(&mut sys, &w[0]);
+                let (s1, dp1) = linearised(&mut sys, &w[1]);
+                let (p, wide) = crate::linalg::tests::both_builds(|| {
+                    let ch = Characteristic::new(&s1, w[1].param(), &dp1);
+                    let n = ch.order();
+                    let (mut t, mut dt) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+                    ch.eval(Complex64::new(-0.03, 0.2 * w[1].param()), &mut t, &mut dt);
+                    let first = start(&s0, w[0].s, w[0].param(), &dp0, &st, None).unwrap();
+                    let next = step(&first, &s1, w[1].s, w[1].param(), &dp1, &st);
+                    (
+                        bits(t.as_slice()),
+                        bits(dt.as_slice()),
+                        bits(&first.stability.exponents),
+                        next.map(|t| bits(&t.stability.exponents)),
+                    )
+                });
+                steps += p.3.is_some() as usize;
+                assert_eq!(p, wide, "{form:?} at Ω = {}", w[1].param());
+            }
+        }
+        assert!(steps >= 20, "only {steps} continued steps compared");
     }
 
     /// Newton's step through the Schur complement ([`Characteristic::schur_step`]) is the
@@ -1787,11 +1828,7 @@ mod tests {
         let zero = Complex64::new(0.0, 0.0);
         let mut compared = 0;
         // Orders 3, 11 (Newton steps only) and 19 (chord steps after the first Newton step).
-        for form in [
-            crate::hbm::Form::Df,
-            crate::hbm::Form::aft(5),
-            crate::hbm::Form::aft(9),
-        ] {
+        for form in paper_forms() {
             let (mut sys, branch, st) = paper_branch(form);
             for q in branch.points.iter().step_by(37) {
                 let (s, dp) = linearised(&mut sys, q);
