@@ -514,3 +514,50 @@ fn a_stall_at_a_crease_is_traced_on_a_finer_time_grid() {
         );
     }
 }
+
+/// Folds on creases (docs/model.md §4.3): where the tangent's Ω-component jumps sign at a
+/// sample's crossing of ±b, the fold is located at that crease. The location without the
+/// creases — the Illinois iteration bisecting the jump, as gearopt located every fold before —
+/// finds the same Ω to 1e-10 on the paper's H = 5 and H = 9 branches, and at least one of
+/// their folds has a crease in its bracket (so the crease location is what is compared).
+#[test]
+fn folds_on_creases_are_where_bisecting_the_jump_puts_them() {
+    let p = common::paper();
+    let mut on_crease = 0;
+    for h in [5, 9] {
+        let cfg = SweepConfig {
+            form: Form::aft(h),
+            ..p.sweep.clone()
+        };
+        let (mut sys, branch) = trace_branch(&p.model, &cfg).unwrap();
+        let n = sys.dim();
+        let pts = &branch.points;
+        for k in 1..pts.len() - 1 {
+            if pts[k].kind != PointKind::Fold {
+                continue;
+            }
+            let (a, b) = (&pts[k - 1], &pts[k + 1]);
+            let (mut ca, mut cb) = (Vec::new(), Vec::new());
+            sys.creases(a.x(), &mut ca);
+            sys.creases(b.x(), &mut cb);
+            on_crease += ca.iter().zip(&cb).any(|(u, v)| (*u > 0.0) != (*v > 0.0)) as usize;
+            let bisected = gearopt::continuation::locate_event(
+                &mut sys,
+                a,
+                b,
+                |_, q| q.tangent[n],
+                None,
+                &cfg.solver,
+                cfg.continuation.locate_tol,
+            )
+            .expect("the tangent component changes sign between the fold's neighbours");
+            assert!(
+                (bisected.param() - pts[k].param()).abs() <= 1e-10,
+                "H = {h}: fold at Ω = {} against {} by bisection",
+                pts[k].param(),
+                bisected.param()
+            );
+        }
+    }
+    assert!(on_crease >= 1, "no fold with a crease in its bracket");
+}

@@ -22,7 +22,20 @@ pub(super) fn locate<S: Residual>(
     g: impl FnMut(&mut S, &Point) -> f64,
     tol: f64,
 ) -> Option<Point> {
-    locate_piecewise(ctx, from, to, g, None, tol)
+    locate_piecewise(ctx, from, to, g, None, CreaseSearch::OnStall, tol)
+}
+
+/// When [`locate_piecewise`] looks for a crease between the bracket ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum CreaseSearch {
+    /// As soon as an iterate makes no progress on its side: for an event function that jumps
+    /// at creases as a rule (the largest real part of the exponents).
+    Early,
+    /// Only where the secant stalls, where the iteration would otherwise bisect: the iterates
+    /// before are those of the smooth iteration, so a smooth root is located as without
+    /// creases, and where the bracket holds several sign changes (a long step across a fold
+    /// among kinks) the same one is found (the fold's tangent component).
+    OnStall,
 }
 
 /// [`locate`] for an event function that may jump where one of `creases` changes sign. When
@@ -31,13 +44,15 @@ pub(super) fn locate<S: Residual>(
 /// without evaluating `g`), and `g` is evaluated just on both sides of it: a sign change there
 /// is the event (the point on the side where g > 0 is returned); otherwise the root is in the
 /// part of the bracket on one side of the crease, where g is smooth. With several crease
-/// functions changing sign, or none, the bracket is bisected.
-fn locate_piecewise<S: Residual>(
+/// functions changing sign, or none, the bracket is bisected. `search` says when creeping
+/// counts.
+pub(super) fn locate_piecewise<S: Residual>(
     ctx: &mut Ctx<'_, S>,
     from: &Point,
     to: &Point,
     mut g: impl FnMut(&mut S, &Point) -> f64,
     mut creases: Option<Creases<'_, S>>,
+    search: CreaseSearch,
     tol: f64,
 ) -> Option<Point> {
     let (fa, fb) = (g(ctx.sys, from), g(ctx.sys, to));
@@ -55,7 +70,7 @@ fn locate_piecewise<S: Residual>(
         if br.width() <= tol {
             break;
         }
-        let stalled = br.stalled() || (slow && creases.is_some());
+        let stalled = br.stalled() || (slow && creases.is_some() && search == CreaseSearch::Early);
         if stalled {
             if let Some(cr) = creases.as_mut() {
                 let a = (br.a, &br.pa);
@@ -249,7 +264,7 @@ pub fn locate_event<S: Residual>(
     let mut ctx = Ctx::new(sys, solver);
     // b is re-derived from a so that the bracket end lies on the same predictor line.
     let end = ctx.point_along(a, b.s - a.s).ok()?;
-    locate_piecewise(&mut ctx, a, &end, g, creases, tol)
+    locate_piecewise(&mut ctx, a, &end, g, creases, CreaseSearch::Early, tol)
 }
 
 #[cfg(test)]

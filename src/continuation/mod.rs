@@ -24,6 +24,16 @@ pub trait Residual {
     /// Every entry of both must be written: the callers reuse their buffers from one
     /// evaluation to the next.
     fn eval(&mut self, y: &[f64], r: &mut [f64], jac: Option<&mut DMatrix<f64>>);
+    /// The values at the unknowns `x` of smooth functions whose sign changes are the only
+    /// places where the Jacobian may jump (docs/model.md §4.5): the creases of a
+    /// piecewise-smooth residual, none (the default) for a smooth one.
+    fn creases(&mut self, _x: &[f64], out: &mut Vec<f64>) {
+        out.clear();
+    }
+    /// Whether [`Self::creases`] may report any.
+    fn has_creases(&self) -> bool {
+        false
+    }
 }
 
 /// Step control (problem-file section `[continuation]`).

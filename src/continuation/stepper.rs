@@ -2,7 +2,7 @@
 //! one [`Tracer`] per branch, each step predicted along the tangent, corrected in the normal
 //! hyperplane, checked for turning, folds located as they are passed.
 
-use super::locate::locate;
+use super::locate::{locate, locate_piecewise, CreaseSearch, Creases};
 use super::{Branch, ContinuationError, Point, PointKind, Residual, Settings};
 use crate::solver::{solve_in, SolveError, SolveWork, SolverSettings};
 use nalgebra::{DMatrix, DVector};
@@ -401,17 +401,24 @@ impl<'a, S: Residual> Tracer<'a, S> {
 
     /// The fold between consecutive points, if the tangent's parameter component changes sign
     /// there. If its location fails, the bracket end with the smaller component stands in for
-    /// it (counted in [`Branch::unlocated`]), so that fold pairs stay paired.
+    /// it (counted in [`Branch::unlocated`]), so that fold pairs stay paired. On a
+    /// piecewise-smooth residual the component may jump sign at a crease instead of passing
+    /// through zero (a fold on a kink, docs/model.md §4.5): where the secant stalls on such a
+    /// jump, the crease is located (a smooth root) instead of the jump by bisection.
     fn fold_between(&mut self, branch: &mut Branch, last: &Point, p: &Point) -> Option<Point> {
         let n = self.ctx.sys.dim();
         if last.tangent[n] * p.tangent[n] >= 0.0 {
             return None;
         }
-        let located = locate(
+        let mut creases = |s: &mut S, q: &Point, out: &mut Vec<f64>| s.creases(q.x(), out);
+        let piecewise = self.ctx.sys.has_creases();
+        let located = locate_piecewise(
             &mut self.ctx,
             last,
             p,
             |_, q| q.tangent[n],
+            piecewise.then_some(&mut creases as Creases<'_, S>),
+            CreaseSearch::OnStall,
             self.settings.locate_tol,
         );
         let mut f = located.unwrap_or_else(|| {

@@ -431,6 +431,14 @@ impl Residual for Hbm {
         let n = self.len();
         self.residual(&y[..n], y[n], r, jac);
     }
+
+    fn creases(&mut self, x: &[f64], out: &mut Vec<f64>) {
+        Hbm::creases(self, x, out)
+    }
+
+    fn has_creases(&self) -> bool {
+        Hbm::has_creases(self)
+    }
 }
 
 /// The full harmonic-balance system: every coordinate of a [`Structure`] is an unknown
