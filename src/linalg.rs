@@ -29,7 +29,9 @@ pub(crate) fn has_wide() -> bool {
 /// `$e` evaluated by code compiled for AVX2 + FMA where the CPU has them ([`has_wide`]), else by
 /// the portable build. The same operations in the same order, so the same values to the bit:
 /// the loops vectorise over independent elements only, and Rust never fuses `a·b + c` into one
-/// rounding on its own (docs/model.md §5.1).
+/// rounding on its own (docs/model.md §5.1). `$e` is expanded twice and runs inside a closure
+/// in the wide build, so it must not `return`, `break` or use `?`; the kernels it wraps are
+/// `#[inline(always)]` so that they are compiled into the wide function.
 macro_rules! wide {
     ($e:expr) => {{
         #[cfg(target_arch = "x86_64")]
@@ -873,9 +875,19 @@ pub(crate) mod tests {
         pub(crate) static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
     }
 
-    /// `f()` by the portable build of the kernels and by the AVX2 + FMA build (the same one
-    /// twice on a processor without them).
+    /// `f()` by the portable build of the kernels and by the AVX2 + FMA build, on this thread
+    /// (`f` must not hand kernels to other threads). On a processor without AVX2 both are the
+    /// portable build, and the comparisons check nothing: they are for the AVX2 machines this
+    /// is built and tested on (the CI machine is one).
     pub(crate) fn both_builds<R>(f: impl Fn() -> R) -> (R, R) {
+        /// Back to the default even if `f` panics (the thread runs other tests after).
+        struct Reset;
+        impl Drop for Reset {
+            fn drop(&mut self) {
+                PORTABLE.with(|p| p.set(false));
+            }
+        }
+        let _reset = Reset;
         PORTABLE.with(|p| p.set(true));
         let portable = f();
         PORTABLE.with(|p| p.set(false));

@@ -518,8 +518,10 @@ fn a_stall_at_a_crease_is_traced_on_a_finer_time_grid() {
 /// Folds on creases (docs/model.md §4.3): where the tangent's Ω-component jumps sign at a
 /// sample's crossing of ±b, the fold is located at that crease. The location without the
 /// creases — the Illinois iteration bisecting the jump, as gearopt located every fold before —
-/// finds the same Ω to 1e-10 on the paper's H = 5 and H = 9 branches, and at least one of
-/// their folds has a crease in its bracket (so the crease location is what is compared).
+/// finds the same Ω to 1e-10 on the paper's H = 5 and H = 9 branches (a crease search started at
+/// the first slow iterate fails this at H = 9, Ω ≈ 0.6421, by 1.3e-5), and at least half of their
+/// folds lie on a crease (a sample's |λ| − b zero to 1e-7 there: the crease location ran;
+/// measured 12 of 12).
 #[test]
 fn folds_on_creases_are_where_bisecting_the_jump_puts_them() {
     let p = common::paper();
@@ -537,10 +539,9 @@ fn folds_on_creases_are_where_bisecting_the_jump_puts_them() {
                 continue;
             }
             let (a, b) = (&pts[k - 1], &pts[k + 1]);
-            let (mut ca, mut cb) = (Vec::new(), Vec::new());
-            sys.creases(a.x(), &mut ca);
-            sys.creases(b.x(), &mut cb);
-            on_crease += ca.iter().zip(&cb).any(|(u, v)| (*u > 0.0) != (*v > 0.0)) as usize;
+            let mut at = Vec::new();
+            sys.creases(pts[k].x(), &mut at);
+            on_crease += at.iter().any(|c| c.abs() <= 1e-7) as usize;
             let bisected = gearopt::continuation::locate_event(
                 &mut sys,
                 a,
@@ -559,5 +560,5 @@ fn folds_on_creases_are_where_bisecting_the_jump_puts_them() {
             );
         }
     }
-    assert!(on_crease >= 1, "no fold with a crease in its bracket");
+    assert!(on_crease >= 6, "only {on_crease} folds on a crease");
 }
