@@ -33,6 +33,14 @@ pub(crate) fn has_wide() -> bool {
 /// in the wide build, so it must not `return`, `break` or use `?`; the kernels it wraps are
 /// `#[inline(always)]` so that they are compiled into the wide function.
 macro_rules! wide {
+    // At order `n`: the wide build only from `WIDE_MIN_ORDER` on.
+    (order $n:expr, $e:expr) => {{
+        if $n < $crate::linalg::WIDE_MIN_ORDER {
+            $e
+        } else {
+            $crate::linalg::wide!($e)
+        }
+    }};
     ($e:expr) => {{
         #[cfg(target_arch = "x86_64")]
         {
@@ -54,6 +62,11 @@ macro_rules! wide {
     }};
 }
 pub(crate) use wide;
+
+/// The order from which the small dense kernels take the wide build (`wide!(order n, …)`): below
+/// it (the first-order form's order 3) the dispatch costs more than the wider code saves
+/// (measured: +1.4 % instructions on the first-order map).
+pub(crate) const WIDE_MIN_ORDER: usize = 8;
 
 /// The QR iteration did not converge.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
@@ -92,14 +105,12 @@ pub fn solve_complex_many(a: &mut [Complex64], n: usize, b: &mut [Complex64], m:
     // The orders 2H+1 of the Newton solves (first order; AFT H = 5, 9) compiled for their
     // size, so that the loops unroll: the same operations in the same order, hence the same
     // results.
-    // From order 11 on for AVX2 too (at order 3 the dispatch costs more than it saves).
-    match (n, m) {
+    wide!(order n, match (n, m) {
         (3, 1) => eliminate_one::<3>(a, b),
-        (11, 1) => wide!(eliminate_one::<11>(a, b)),
-        (19, 1) => wide!(eliminate_one::<19>(a, b)),
-        _ if n < 8 => eliminate(a, n, b, m).is_some(),
-        _ => wide!(eliminate(a, n, b, m).is_some()),
-    }
+        (11, 1) => eliminate_one::<11>(a, b),
+        (19, 1) => eliminate_one::<19>(a, b),
+        _ => eliminate(a, n, b, m).is_some(),
+    })
 }
 
 /// The LU factors of a complex matrix by the elimination of [`solve_complex`], kept for more
@@ -420,11 +431,7 @@ fn eliminate(a: &mut [Complex64], n: usize, b: &mut [Complex64], m: usize) -> Op
 /// against 4n³/3 for the solve with the n columns of A'. `None` when a pivot is zero or not
 /// finite.
 pub fn log_det_derivative(a: &mut [Complex64], d: &mut [Complex64], n: usize) -> Option<Complex64> {
-    if n < 8 {
-        log_det_derivative_of(a, d, n)
-    } else {
-        wide!(log_det_derivative_of(a, d, n))
-    }
+    wide!(order n, log_det_derivative_of(a, d, n))
 }
 
 #[inline(always)]
@@ -512,12 +519,7 @@ pub fn adjugate_apply3(a: &[Complex64], b: &[Complex64]) -> ([Complex64; 3], Com
 /// reciprocal pivot; updates `a − l·u` as `a + (−l)·u`), so the results are identical to the
 /// last bit. `false` when a pivot is zero (singular).
 pub fn lu_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
-    // The first-order form's order 3 without the dispatch (it would cost more than it saves).
-    if n < 8 {
-        lu_solve_of(a, n, b)
-    } else {
-        wide!(lu_solve_of(a, n, b))
-    }
+    wide!(order n, lu_solve_of(a, n, b))
 }
 
 #[inline(always)]
@@ -971,9 +973,7 @@ pub(crate) mod tests {
     fn kept_factors_solve_as_solve_complex_to_the_bit() {
         let mut seed = 5u64;
         let mut lu = ComplexLu::default();
-        let bits = |v: &[Complex64]| -> Vec<(u64, u64)> {
-            v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect()
-        };
+        let bits = bits_of;
         for n in [3, 7, 11, 19] {
             for case in 0..3 {
                 let mut a: Vec<Complex64> = (0..n * n)
@@ -1294,9 +1294,7 @@ pub(crate) mod tests {
                 let ok1 = solve_complex(&mut a1, n, &mut b1);
                 let ok2 = eliminate(&mut a2, n, &mut b2, 1).is_some();
                 assert_eq!(ok1, ok2, "n = {n}, case {case}");
-                let bits = |v: &[Complex64]| -> Vec<(u64, u64)> {
-                    v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect()
-                };
+                let bits = bits_of;
                 if ok1 {
                     assert_eq!(bits(&b1), bits(&b2), "n = {n}, case {case}");
                 }

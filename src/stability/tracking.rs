@@ -274,15 +274,15 @@ impl<'a> Characteristic<'a> {
     /// Newton's method needs), or instead `T·v` the same way.
     fn eval_into(&self, s: Complex64, t: &mut [Complex64], w: usize, d: Derivative<'_>) {
         // The orders of the first-order form and AFT H = 5, 9 compiled for their size (the
-        // loops unroll; the same operations in the same order, hence the same values); from
-        // AFT H = 5 on for AVX2 too (at order 3 the dispatch costs more than it saves).
-        use crate::linalg::wide;
-        match self.order() {
+        // loops unroll; the same operations in the same order, hence the same values), and
+        // for AVX2 too from `WIDE_MIN_ORDER` on.
+        let n = self.order();
+        crate::linalg::wide!(order n, match n {
             3 => self.eval_sized(3, s, t, w, d),
-            11 => wide!(self.eval_sized(11, s, t, w, d)),
-            19 => wide!(self.eval_sized(19, s, t, w, d)),
-            n => wide!(self.eval_sized(n, s, t, w, d)),
-        }
+            11 => self.eval_sized(11, s, t, w, d),
+            19 => self.eval_sized(19, s, t, w, d),
+            n => self.eval_sized(n, s, t, w, d),
+        })
     }
 
     /// [`Self::eval_into`] at order `n` (a constant where it is inlined).
