@@ -519,7 +519,13 @@ pub fn adjugate_apply3(a: &[Complex64], b: &[Complex64]) -> ([Complex64; 3], Com
 /// reciprocal pivot; updates `a − l·u` as `a + (−l)·u`), so the results are identical to the
 /// last bit. `false` when a pivot is zero (singular).
 pub fn lu_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
-    wide!(order n, lu_solve_of(a, n, b))
+    // The first-order form's orders (its corrector and tangent systems, 3 and 4 unknowns)
+    // compiled for their size: the loops unroll, the operations and their order stay.
+    wide!(order n, match n {
+        3 => lu_solve_of(a, 3, b),
+        4 => lu_solve_of(a, 4, b),
+        n => lu_solve_of(a, n, b),
+    })
 }
 
 #[inline(always)]

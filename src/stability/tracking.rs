@@ -150,12 +150,13 @@ const CLUSTERS: Spare<ClusterWork> = Spare(&CLUSTER_WORK);
 const EIGENVALUES: Spare<Vec<Complex64>> = Spare(&EIGENVALUE_WORK);
 
 /// The bookkeeping of [`solve_roots`]: the guesses with the conjugates of the complex ones
-/// (guess index, conjugate?, value), their cluster labels, the members of one cluster, and
-/// which points are done.
+/// (guess index, conjugate?, value), their cluster labels, the number of points of each label,
+/// the members of one cluster, and which points are done.
 #[derive(Default)]
 struct ClusterWork {
     pts: Vec<(usize, bool, Complex64)>,
     label: Vec<usize>,
+    size: Vec<usize>,
     members: Vec<usize>,
     done: Vec<bool>,
 }
@@ -297,13 +298,6 @@ impl<'a> Characteristic<'a> {
     ) {
         let dp = self.dp.as_slice();
         let h = basis::harmonics_of(n);
-        let zero = Complex64::new(0.0, 0.0);
-        let block = |p: Complex64, m: Complex64| -> [[Complex64; 2]; 2] {
-            let (sum, dif) = ((p + m) * 0.5, (p - m) * 0.5);
-            // i·dif as a rotation (the product with i costs four multiplications).
-            let idif = Complex64::new(-dif.im, dif.re);
-            [[sum, -idif], [idif, sum]]
-        };
         for k in 0..=h {
             if k == 0 {
                 let (a, b, da, db) = self.structure.condensed_at(s);
@@ -336,41 +330,13 @@ impl<'a> Characteristic<'a> {
                 block(dbp, dbm),
             );
             let r = [2 * k - 1, 2 * k];
-            // Rows r of  a·I + b·∂P/∂λ  for 2 × 2 blocks a, b (T, and its derivative).
-            let rows = |m: &mut [Complex64], a: &[[Complex64; 2]; 2], b: &[[Complex64; 2]; 2]| {
-                for c in 0..n {
-                    let g = [dp[c * n + r[0]], dp[c * n + r[1]]];
-                    for x in 0..2 {
-                        m[r[x] * w + c] = b[x][0] * g[0] + b[x][1] * g[1];
-                    }
-                }
-                for x in 0..2 {
-                    for y in 0..2 {
-                        m[r[x] * w + r[y]] += a[x][y];
-                    }
-                }
-            };
             if !t.is_empty() {
-                rows(t, &ba, &bb);
+                harmonic_rows(t, w, n, dp, r, &ba, &bb);
             }
-            // Rows r of  (a·I + b·∂P/∂λ)·v  from v and ∂P/∂λ·v.
-            let applied = |out: &mut [Complex64],
-                           v: &[Complex64],
-                           pv: &[Complex64],
-                           a: &[[Complex64; 2]; 2],
-                           b: &[[Complex64; 2]; 2]| {
-                for x in 0..2 {
-                    let mut acc = zero;
-                    for y in 0..2 {
-                        acc += a[x][y] * v[r[y]] + b[x][y] * pv[r[y]];
-                    }
-                    out[r[x]] = acc;
-                }
-            };
             match &mut d {
-                Derivative::Matrix(dt) => rows(dt, &bda, &bdb),
-                Derivative::Applied(v, pv, out) => applied(out, v, pv, &bda, &bdb),
-                Derivative::Value(v, pv, out) => applied(out, v, pv, &ba, &bb),
+                Derivative::Matrix(dt) => harmonic_rows(dt, w, n, dp, r, &bda, &bdb),
+                Derivative::Applied(v, pv, out) => harmonic_applied(out, v, pv, r, &bda, &bdb),
+                Derivative::Value(v, pv, out) => harmonic_applied(out, v, pv, r, &ba, &bb),
                 Derivative::Skip => {}
             }
         }
@@ -402,7 +368,24 @@ impl<'a> Characteristic<'a> {
         spectator: bool,
         v: &mut [Complex64],
     ) -> Option<Complex64> {
-        let n = self.order();
+        // The first-order form's order compiled for its size, as in `eval_into`.
+        match self.order() {
+            3 => self.refine_sized(3, s0, v0, shift, spectator, v),
+            n => self.refine_sized(n, s0, v0, shift, spectator, v),
+        }
+    }
+
+    /// [`Self::refine_to`] at order `n` (a constant where it is inlined).
+    #[inline(always)]
+    fn refine_sized(
+        &self,
+        n: usize,
+        s0: Complex64,
+        v0: Option<&[Complex64]>,
+        shift: Option<(&[Complex64], f64)>,
+        spectator: bool,
+        v: &mut [Complex64],
+    ) -> Option<Complex64> {
         let mut guard = self.work.borrow_mut();
         let NewtonWork { newton, lu, .. } = &mut *guard;
         let (u, rest) = newton.split_at_mut(n);
@@ -451,7 +434,7 @@ impl<'a> Characteristic<'a> {
             };
             // A chord step that fails (its solve or step not finite) hands back to Newton.
             let chord_ds = if chord {
-                self.chord_step(s, v, &mut w)
+                self.chord_step(n, s, v, &mut w)
             } else {
                 None
             };
@@ -465,9 +448,9 @@ impl<'a> Characteristic<'a> {
                 }
                 // Chord steps follow a Schur step only: the bordered step keeps no factors
                 // (and overwrites the kept x).
-                let (ds, kept) = match self.schur_step(s, v, &mut w) {
+                let (ds, kept) = match self.schur_step(n, s, v, &mut w) {
                     Some(ds) => (ds, n >= CHORD_MIN_ORDER),
-                    None => (self.bordered_step(s, v, &mut w)?, false),
+                    None => (self.bordered_step(n, s, v, &mut w)?, false),
                 };
                 chord = kept;
                 ds
@@ -509,7 +492,14 @@ impl<'a> Characteristic<'a> {
     /// (factors of T and x = T⁻¹·T'v kept from it) with the residual at the current (s, v):
     /// with y = T⁻¹·(T(s)·v), δs = (uᴴv − 1 − uᴴy)/(uᴴx), δv = −(y + x·δs). `None`, with v
     /// untouched, when the solve or the step is not finite.
-    fn chord_step(&self, s: Complex64, v: &mut [Complex64], w: &mut StepWork) -> Option<Complex64> {
+    #[inline(always)]
+    fn chord_step(
+        &self,
+        n: usize,
+        s: Complex64,
+        v: &mut [Complex64],
+        w: &mut StepWork,
+    ) -> Option<Complex64> {
         let StepWork {
             u,
             pv,
@@ -518,7 +508,6 @@ impl<'a> Characteristic<'a> {
             lu,
             ..
         } = w;
-        let n = self.order();
         self.eval_into(s, &mut [], n, Derivative::Value(v, pv, dtv));
         if !lu.solve(dtv) {
             return None;
@@ -541,7 +530,14 @@ impl<'a> Characteristic<'a> {
     /// (inverse iteration); `None`, with v untouched, where it is singular to working precision
     /// (s a root to the last bit), for the bordered step to take over. At order 3 through
     /// `adj T = det T·T⁻¹` instead (docs/model.md §5.3), which stays finite there.
-    fn schur_step(&self, s: Complex64, v: &mut [Complex64], w: &mut StepWork) -> Option<Complex64> {
+    #[inline(always)]
+    fn schur_step(
+        &self,
+        n: usize,
+        s: Complex64,
+        v: &mut [Complex64],
+        w: &mut StepWork,
+    ) -> Option<Complex64> {
         let StepWork {
             u,
             pv,
@@ -550,7 +546,6 @@ impl<'a> Characteristic<'a> {
             step,
             lu,
         } = w;
-        let n = self.order();
         let zero = Complex64::new(0.0, 0.0);
         self.eval_into(s, m, n, Derivative::Applied(v, pv, dtv));
         // x = T⁻¹·T'v up to a scale: at order 3 (the first-order form) x̃ = adj(T)·T'v =
@@ -596,6 +591,7 @@ impl<'a> Characteristic<'a> {
     /// singular too).
     fn bordered_step(
         &self,
+        n: usize,
         s: Complex64,
         v: &mut [Complex64],
         w: &mut StepWork,
@@ -608,7 +604,6 @@ impl<'a> Characteristic<'a> {
             step,
             ..
         } = w;
-        let n = self.order();
         let k = n + 1;
         let zero = Complex64::new(0.0, 0.0);
         self.eval_into(s, m, k, Derivative::Applied(v, pv, dtv));
@@ -687,6 +682,62 @@ impl Drop for Characteristic<'_> {
 }
 
 /// `aᴴ·b`.
+/// The 2 × 2 block of harmonic k in the (c, s) components for the values `p = z(s + ikΩ)`,
+/// `m = z(s − ikΩ)` of a scalar function z (see [`Characteristic::eval`]).
+type Block = [[Complex64; 2]; 2];
+
+#[inline(always)]
+fn block(p: Complex64, m: Complex64) -> Block {
+    let (sum, dif) = ((p + m) * 0.5, (p - m) * 0.5);
+    // i·dif as a rotation (the product with i costs four multiplications).
+    let idif = Complex64::new(-dif.im, dif.re);
+    [[sum, -idif], [idif, sum]]
+}
+
+/// Rows r of  a·I + b·∂P/∂λ  for 2 × 2 blocks a, b (T, and its derivative), into the row-major
+/// `m` of row stride w; ∂P/∂λ column-major of order n.
+#[inline(always)]
+fn harmonic_rows(
+    m: &mut [Complex64],
+    w: usize,
+    n: usize,
+    dp: &[f64],
+    r: [usize; 2],
+    a: &Block,
+    b: &Block,
+) {
+    for c in 0..n {
+        let g = [dp[c * n + r[0]], dp[c * n + r[1]]];
+        for x in 0..2 {
+            m[r[x] * w + c] = b[x][0] * g[0] + b[x][1] * g[1];
+        }
+    }
+    for x in 0..2 {
+        for y in 0..2 {
+            m[r[x] * w + r[y]] += a[x][y];
+        }
+    }
+}
+
+/// Rows r of  (a·I + b·∂P/∂λ)·v  from v and ∂P/∂λ·v.
+#[inline(always)]
+fn harmonic_applied(
+    out: &mut [Complex64],
+    v: &[Complex64],
+    pv: &[Complex64],
+    r: [usize; 2],
+    a: &Block,
+    b: &Block,
+) {
+    for x in 0..2 {
+        let mut acc = Complex64::new(0.0, 0.0);
+        for y in 0..2 {
+            acc += a[x][y] * v[r[y]] + b[x][y] * pv[r[y]];
+        }
+        out[r[x]] = acc;
+    }
+}
+
 fn conj_dot(a: &[Complex64], b: &[Complex64]) -> Complex64 {
     a.iter()
         .zip(b.iter())
@@ -1170,6 +1221,7 @@ fn solve_roots_in(
     let ClusterWork {
         pts,
         label,
+        size,
         members,
         done,
     } = work;
@@ -1205,12 +1257,20 @@ fn solve_roots_in(
         let mut roots = Vec::with_capacity(guesses.len() + 1);
         done.clear();
         done.resize(pts.len(), false);
+        // Most points are clusters of one: those need no search for their members.
+        size.clear();
+        size.resize(pts.len(), 0);
+        label.iter().for_each(|&l| size[l] += 1);
         for k in 0..pts.len() {
             if done[k] {
                 continue;
             }
             members.clear();
-            members.extend((0..pts.len()).filter(|&j| label[j] == label[k]));
+            if size[label[k]] == 1 {
+                members.push(k);
+            } else {
+                members.extend((0..pts.len()).filter(|&j| label[j] == label[k]));
+            }
             members.iter().for_each(|&j| done[j] = true);
             let has_conj = members.iter().any(|&j| pts[j].1);
             if members.iter().all(|&j| pts[j].1) {
@@ -1862,12 +1922,12 @@ mod tests {
                         lu: &mut lu,
                     };
                     let mut v1 = u.clone();
-                    let d1 = ch.schur_step(s0, &mut v1, &mut w);
+                    let d1 = ch.schur_step(n, s0, &mut v1, &mut w);
                     if n >= CHORD_MIN_ORDER {
                         chord_is_the_frozen_newton_step(&ch, s0, &u, d1.unwrap(), &v1, &mut w);
                     }
                     let mut v2 = u.clone();
-                    let d2 = ch.bordered_step(s0, &mut v2, &mut w);
+                    let d2 = ch.bordered_step(n, s0, &mut v2, &mut w);
                     let (d1, d2) = (d1.unwrap(), d2.unwrap());
                     assert!(
                         (d1 - d2).norm() <= 1e-9 * d2.norm().max(1e-12),
@@ -1984,7 +2044,9 @@ mod tests {
             lu,
         };
         let mut v2 = v1.to_vec();
-        let ds = ch.chord_step(s1, &mut v2, &mut w2).expect("a chord step");
+        let ds = ch
+            .chord_step(ch.order(), s1, &mut v2, &mut w2)
+            .expect("a chord step");
         // δs is small (the first step's error squared), and formed with the cancellation of
         // uᴴv − 1: to rounding relative to s.
         assert!(
