@@ -20,6 +20,7 @@
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// Names of the seven coordinates, in gearopt's order (docs/model.md §1).
 pub const COORDINATES: [&str; 7] = ["x1", "y1", "z1", "x2", "y2", "z2", "lambda"];
@@ -455,12 +456,12 @@ impl Model {
                 });
             }
         }
-        Structure {
-            mesh_weight: 1.0 + self.mu1 + self.mu2,
-            xi_h: self.xi_h,
+        Structure::assemble(
+            1.0 + self.mu1 + self.mu2,
+            self.xi_h,
             oscillators,
-            decoupled: Vec::new(),
-        }
+            Vec::new(),
+        )
     }
 
     /// The exactly reduced star: supports with identical (k, ξ) are combined into one modal
@@ -486,10 +487,10 @@ impl Model {
                 }
             }
         }
-        Structure {
-            mesh_weight: full.mesh_weight,
-            xi_h: self.xi_h,
-            oscillators: groups
+        Structure::assemble(
+            full.mesh_weight,
+            self.xi_h,
+            groups
                 .iter()
                 .map(|&(k, c, w, _)| Oscillator {
                     k,
@@ -498,12 +499,12 @@ impl Model {
                     coupling: 1.0,
                 })
                 .collect(),
-            decoupled: groups
+            groups
                 .iter()
                 .filter(|g| g.3 > 1)
                 .map(|&(k, c, _, n)| (k, c, n - 1))
                 .collect(),
-        }
+        )
     }
 
     /// Compact description of the main parameters except `skip`, for plot titles.
@@ -587,8 +588,11 @@ pub struct Structure {
     /// Mesh damping ratio ξh.
     pub xi_h: f64,
     pub oscillators: Vec<Oscillator>,
-    /// Uncoupled, unforced oscillators `(k, c, multiplicity)` removed by the modal reduction.
-    pub decoupled: Vec<(f64, f64, usize)>,
+    /// Uncoupled, unforced oscillators `(k, c, multiplicity)` removed by the modal reduction
+    /// ([`Structure::decoupled`]), fixed at construction together with their exponents.
+    decoupled: Vec<(f64, f64, usize)>,
+    /// Their exponents ([`Structure::decoupled_exponents`]).
+    decoupled_exponents: Arc<[Complex64]>,
 }
 
 /// Blocks of the complex dynamic stiffness `D(iω)` of a [`Structure`] at one frequency ω, with the
@@ -642,6 +646,43 @@ struct OscillatorBlocks {
 }
 
 impl Structure {
+    /// The structure with its uncoupled oscillators and their exponents: the roots of
+    /// `s² + c·s + k = 0` of each, with its multiplicity (shared by every point's
+    /// [`Stability`](crate::stability::Stability), docs/model.md §5).
+    fn assemble(
+        mesh_weight: f64,
+        xi_h: f64,
+        oscillators: Vec<Oscillator>,
+        decoupled: Vec<(f64, f64, usize)>,
+    ) -> Structure {
+        let mut exponents = Vec::with_capacity(decoupled.iter().map(|d| 2 * d.2).sum());
+        for &(k, c, mult) in &decoupled {
+            let disc = Complex64::new(c * c - 4.0 * k, 0.0).sqrt();
+            for _ in 0..mult {
+                exponents.push((-c + disc) * 0.5);
+                exponents.push((-c - disc) * 0.5);
+            }
+        }
+        Structure {
+            mesh_weight,
+            xi_h,
+            oscillators,
+            decoupled,
+            decoupled_exponents: exponents.into(),
+        }
+    }
+
+    /// Uncoupled, unforced oscillators `(k, c, multiplicity)` removed by the modal reduction.
+    pub fn decoupled(&self) -> &[(f64, f64, usize)] {
+        &self.decoupled
+    }
+
+    /// The exponents of the [`decoupled`](Structure::decoupled) oscillators (see
+    /// [`Structure::assemble`]).
+    pub fn decoupled_exponents(&self) -> &Arc<[Complex64]> {
+        &self.decoupled_exponents
+    }
+
     /// The undamped support resonance that a harmonic of Ω sits on (docs/model.md §3.1.3): the
     /// first `(h, √k)` with h ≤ `harmonics`, an oscillator with c = 0 and |(hΩ)² − k| ≤ `rel`·k.
     /// There the condensed supports are singular; a solve failure near it is explained by it.

@@ -49,9 +49,9 @@ fn reduced_structure_gives_the_full_structure_exponents() {
         let a = hill(&reduced, w, &dp, &st).unwrap();
         let b = hill(&full, w, &dp, &st).unwrap();
         let mut ra = a.exponents.clone();
-        ra.extend(&a.decoupled);
+        ra.extend(a.decoupled.iter());
         let mut rb = b.exponents.clone();
-        rb.extend(&b.decoupled);
+        rb.extend(b.decoupled.iter());
         assert_eq!(ra.len(), 14);
         assert_same_sets(&ra, &rb, w, 1e-7, &format!("Ω = {w}"));
         assert_eq!(a.stable, b.stable);

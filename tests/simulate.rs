@@ -435,7 +435,7 @@ fn floquet_agrees_with_hill() {
             .stability
             .exponents
             .iter()
-            .chain(&p.stability.decoupled)
+            .chain(p.stability.decoupled.iter())
             .map(|s| (s * t).exp())
             .collect();
         let d = match_sets(&hill, &multipliers(&f));
@@ -523,7 +523,7 @@ fn hill_radius(p: &SweepPoint) -> f64 {
     p.stability
         .exponents
         .iter()
-        .chain(&p.stability.decoupled)
+        .chain(p.stability.decoupled.iter())
         .map(|s| (s.re * t).exp())
         .fold(0.0, f64::max)
 }

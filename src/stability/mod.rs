@@ -38,6 +38,7 @@ use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// Settings of the exponent selection (problem-file section `[stability]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -125,8 +126,9 @@ impl Crossing {
 pub struct Stability {
     /// The selected exponents of the coupled (reduced) system, 2n of them.
     pub exponents: Vec<Complex64>,
-    /// Exponents of the uncoupled support combinations (unforced; they do not affect λ).
-    pub decoupled: Vec<Complex64>,
+    /// Exponents of the uncoupled support combinations (unforced; they do not affect λ), the
+    /// structure's ([`Structure::decoupled_exponents`]), shared.
+    pub decoupled: Arc<[Complex64]>,
     /// Largest real part among the coupled exponents.
     pub max_re: f64,
     /// The coupled exponent with the largest real part.
@@ -145,7 +147,7 @@ impl Stability {
     pub fn not_analysed() -> Stability {
         Stability {
             exponents: Vec::new(),
-            decoupled: Vec::new(),
+            decoupled: Arc::from([]),
             max_re: 0.0,
             critical: Complex64::new(0.0, 0.0),
             stable: false,
@@ -406,16 +408,7 @@ impl Stability {
         consistent: bool,
         skipped_copies: Option<usize>,
     ) -> Self {
-        let count = s.decoupled.iter().map(|d| 2 * d.2).sum();
-        let mut decoupled = Vec::with_capacity(count);
-        for &(k, c, mult) in &s.decoupled {
-            // Roots of s² + c·s + k = 0.
-            let disc = Complex64::new(c * c - 4.0 * k, 0.0).sqrt();
-            for _ in 0..mult {
-                decoupled.push((-c + disc) * 0.5);
-                decoupled.push((-c - disc) * 0.5);
-            }
-        }
+        let decoupled = Arc::clone(s.decoupled_exponents());
         let critical = exponents
             .iter()
             .copied()
