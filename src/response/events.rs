@@ -66,12 +66,12 @@ impl Chain {
     /// latest iterate or from `near`, the segment's first point (see [`Chain`]).
     fn max_re(&mut self, sys: &mut Hbm, p: &Point, st: &StabilitySettings, near: &Track) -> f64 {
         match stability_near(sys, p, st, Some(self.start_for(p, near))) {
-            Ok((t, _)) => {
+            Ok((mut t, _)) => {
                 let v = t.stability.max_re;
                 if self.seen.len() == 2 {
                     self.seen.remove(0);
                 }
-                self.seen.push((p.y.clone(), t.stability.clone()));
+                self.seen.push((p.y.clone(), t.take_stability()));
                 // The iterates jump back and forth: no extrapolation from them.
                 self.latest = Some(t.restarted());
                 v

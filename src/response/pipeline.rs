@@ -138,11 +138,10 @@ impl AnalysedRun {
                 self.last_continued = false;
                 continue;
             }
-            let (t, cont) = stability_near(sys, p, st, self.tracks.last())?;
+            let (mut t, cont) = stability_near(sys, p, st, self.tracks.last())?;
             self.continued += cont as usize;
             self.last_continued = cont;
-            self.points
-                .push(point_of(sys, p, t.stability.clone(), true));
+            self.points.push(point_of(sys, p, t.take_stability(), true));
             self.tracks.push(t);
         }
         Ok(())

@@ -928,6 +928,24 @@ impl Track {
     pub fn continuable(&self) -> bool {
         !self.roots.is_empty()
     }
+
+    /// The point's stability moved out to the caller (a sweep point keeps it), rather than
+    /// copied for every point: the track keeps the verdict, the largest real part and the
+    /// critical exponent but not the list of exponents, which continuing from it does not
+    /// read (a step continues the roots).
+    pub fn take_stability(&mut self) -> Stability {
+        let st = &self.stability;
+        let kept = Stability {
+            exponents: Vec::new(),
+            decoupled: std::sync::Arc::clone(&st.decoupled),
+            max_re: st.max_re,
+            critical: st.critical,
+            stable: st.stable,
+            consistent: st.consistent,
+            skipped_copies: st.skipped_copies,
+        };
+        std::mem::replace(&mut self.stability, kept)
+    }
 }
 
 /// The extended strip `|Im s| ≤ (½ + edge_tol)·Ω`: it holds the band-edge window, and a
