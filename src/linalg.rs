@@ -1146,7 +1146,8 @@ pub(crate) mod tests {
     #[test]
     fn lu_solve_is_nalgebras_lu_to_the_bit() {
         let mut seed = 11u64;
-        for &n in &[1usize, 2, 3, 7, 8, 23, 40] {
+        // 3 and 4 are compiled for their size (the first-order form's corrector and tangent).
+        for &n in &[1usize, 2, 3, 4, 5, 7, 8, 23, 40] {
             for trial in 0..6 {
                 let mut m = nalgebra::DMatrix::from_fn(n, n, |_, _| lcg(&mut seed));
                 if trial == 5 && n > 2 {
@@ -1166,14 +1167,16 @@ pub(crate) mod tests {
                 assert!(same, "n = {n}, trial {trial}: {x:?} vs {expected:?}");
             }
         }
-        let mut m = nalgebra::DMatrix::from_fn(5, 5, |_, _| lcg(&mut seed));
-        m.column_mut(2).fill(0.0);
-        let (mut a, mut x) = (m.as_slice().to_vec(), vec![1.0; 5]);
-        assert!(!m
-            .clone()
-            .lu()
-            .solve_mut(&mut nalgebra::DVector::from_element(5, 1.0)));
-        assert!(!lu_solve(&mut a, 5, &mut x));
+        for n in [3, 4, 5] {
+            let mut m = nalgebra::DMatrix::from_fn(n, n, |_, _| lcg(&mut seed));
+            m.column_mut(2).fill(0.0);
+            let (mut a, mut x) = (m.as_slice().to_vec(), vec![1.0; n]);
+            assert!(!m
+                .clone()
+                .lu()
+                .solve_mut(&mut nalgebra::DVector::from_element(n, 1.0)));
+            assert!(!lu_solve(&mut a, n, &mut x));
+        }
     }
 
     #[test]

@@ -55,9 +55,9 @@ fn allocations_per_branch_point_are_a_small_constant() {
     // order, the map's coarser steps), each with stability at every point. Measured on
     // 2026-12-24: 19.0, 26.2 and 15.5 per point (the bounds leave ≈ 8 % for the threads'
     // buffers, which depend on the scheduling), after the structure's decoupled exponents
-    // were shared and a point's stability moved from its track instead of copied; on
-    // 2026-12-20 23.0, 31.3 and 22.4; before the null vectors shared one buffer per point, a
-    // row took 30.
+    // were shared and a point's stability moved from its track instead of copied (before
+    // them, 2026-12-23: 22.2, 30.1 and 18.6; 2026-12-20: 23.0, 31.3 and 22.4); before the
+    // null vectors shared one buffer per point, a row took 30.
     let mut aft = p.sweep.clone();
     aft.form = Form::Aft {
         harmonics: 5,
