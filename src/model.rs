@@ -581,7 +581,7 @@ pub struct Oscillator {
 /// λ'' + mesh_weight·p + Σ_o coupling_o·(c_o·u_o' + k_o·u_o) = F(τ)
 /// u_o'' + c_o·u_o' + k_o·u_o + weight_o·p = 0,      p = kh·f(λ) + 2ξh·λ'
 /// ```
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Structure {
     /// Coefficient of p in the λ equation, 1 + μ1 + μ2.
     pub mesh_weight: f64,
@@ -645,10 +645,22 @@ struct OscillatorBlocks {
     oo: Complex64,
 }
 
+impl Clone for Structure {
+    fn clone(&self) -> Structure {
+        Structure {
+            mesh_weight: self.mesh_weight,
+            xi_h: self.xi_h,
+            oscillators: self.oscillators.clone(),
+            decoupled: self.decoupled.clone(),
+            // Its own copy (see `decoupled_exponents`).
+            decoupled_exponents: self.decoupled_exponents.iter().copied().collect(),
+        }
+    }
+}
+
 impl Structure {
-    /// The structure with its uncoupled oscillators and their exponents: the roots of
-    /// `s² + c·s + k = 0` of each, with its multiplicity (shared by every point's
-    /// [`Stability`](crate::stability::Stability), docs/model.md §5).
+    /// The structure with its uncoupled oscillators and their exponents
+    /// ([`Structure::decoupled_exponents`]).
     fn assemble(
         mesh_weight: f64,
         xi_h: f64,
@@ -672,13 +684,17 @@ impl Structure {
         }
     }
 
-    /// Uncoupled, unforced oscillators `(k, c, multiplicity)` removed by the modal reduction.
+    /// Uncoupled, unforced oscillators `(k, c, multiplicity)` removed by the modal reduction
+    /// (docs/model.md §2.7).
     pub fn decoupled(&self) -> &[(f64, f64, usize)] {
         &self.decoupled
     }
 
-    /// The exponents of the [`decoupled`](Structure::decoupled) oscillators (see
-    /// [`Structure::assemble`]).
+    /// The exponents of the [`decoupled`](Structure::decoupled) oscillators: the roots of
+    /// `s² + c·s + k = 0` of each, as often as its multiplicity (docs/model.md §5.1). They depend
+    /// on the structure alone and are shared by every point's
+    /// [`Stability`](crate::stability::Stability); each copy of the structure has its own (a
+    /// system copy per thread does not share a reference count with the others).
     pub fn decoupled_exponents(&self) -> &Arc<[Complex64]> {
         &self.decoupled_exponents
     }

@@ -67,7 +67,7 @@ fn allocations_per_branch_point_are_a_small_constant() {
     let b = gearopt::config::load_problem(&path, &[]).expect("plane_b.toml");
     let row = b.map.as_ref().expect("map plane").row_sweep();
     let cases = [
-        ("paper, first order", &p.model, p.sweep.clone(), 20.5),
+        ("paper, first order", &p.model, p.sweep.clone(), 20.6),
         ("paper, AFT H = 5", &p.model, aft, 28.5),
         ("b-plane map row at b = 1", &b.model, row, 16.8),
     ];

@@ -681,11 +681,11 @@ impl Drop for Characteristic<'_> {
     }
 }
 
-/// `aᴴ·b`.
-/// The 2 × 2 block of harmonic k in the (c, s) components for the values `p = z(s + ikΩ)`,
-/// `m = z(s − ikΩ)` of a scalar function z (see [`Characteristic::eval`]).
+/// A 2 × 2 block of T(s) or dT/ds on one harmonic, in its (c, s) components.
 type Block = [[Complex64; 2]; 2];
 
+/// The block of harmonic k for the values `p = z(s + ikΩ)`, `m = z(s − ikΩ)` of a scalar
+/// function z (see [`Characteristic::eval`]).
 #[inline(always)]
 fn block(p: Complex64, m: Complex64) -> Block {
     let (sum, dif) = ((p + m) * 0.5, (p - m) * 0.5);
@@ -738,6 +738,7 @@ fn harmonic_applied(
     }
 }
 
+/// `aᴴ·b`.
 fn conj_dot(a: &[Complex64], b: &[Complex64]) -> Complex64 {
     a.iter()
         .zip(b.iter())
@@ -866,9 +867,12 @@ enum Coverage {
     All,
 }
 
-/// The exponents of one point together with what is needed to continue them.
+/// The exponents of one point together with what is needed to continue them
+/// (docs/model.md §5.3).
 #[derive(Clone, Debug)]
 pub struct Track {
+    /// The point's stability; its `exponents` are empty once moved out by
+    /// [`Track::take_stability`] (the verdict, largest real part and critical exponent stay).
     pub stability: Stability,
     /// The continued Hill eigenvalues with `Im s ≥ 0` (see `coverage`): for
     /// [`Coverage::Strip`] every one with `0 ≤ Im s ≤ (½ + 3/2·edge_tol)·Ω` (the upper half of
@@ -932,19 +936,13 @@ impl Track {
     /// The point's stability moved out to the caller (a sweep point keeps it), rather than
     /// copied for every point: the track keeps the verdict, the largest real part and the
     /// critical exponent but not the list of exponents, which continuing from it does not
-    /// read (a step continues the roots).
+    /// read (a step continues the roots, docs/model.md §5.3).
     pub fn take_stability(&mut self) -> Stability {
-        let st = &self.stability;
-        let kept = Stability {
-            exponents: Vec::new(),
-            decoupled: std::sync::Arc::clone(&st.decoupled),
-            max_re: st.max_re,
-            critical: st.critical,
-            stable: st.stable,
-            consistent: st.consistent,
-            skipped_copies: st.skipped_copies,
-        };
-        std::mem::replace(&mut self.stability, kept)
+        let exponents = std::mem::take(&mut self.stability.exponents);
+        Stability {
+            exponents,
+            ..self.stability.clone()
+        }
     }
 }
 
@@ -2063,7 +2061,7 @@ mod tests {
         };
         let mut v2 = v1.to_vec();
         let ds = ch
-            .chord_step(ch.order(), s1, &mut v2, &mut w2)
+            .chord_step(n, s1, &mut v2, &mut w2)
             .expect("a chord step");
         // δs is small (the first step's error squared), and formed with the cancellation of
         // uᴴv − 1: to rounding relative to s.
