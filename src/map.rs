@@ -234,10 +234,15 @@ impl DomainMap {
 
     /// Counts per label, sorted by label.
     pub fn counts(&self) -> Vec<(String, usize)> {
-        let mut by_state = std::collections::HashMap::new();
+        // Counted by runs of one state along a row (neighbours mostly share their state): a
+        // map of 400 000 points has some 10 000 runs and a dozen states.
+        let mut by_state: Vec<(Option<State>, usize)> = Vec::new();
         for row in &self.rows {
-            for st in &row.states {
-                *by_state.entry(*st).or_insert(0usize) += 1;
+            for run in row.states.chunk_by(|a, b| a == b) {
+                match by_state.iter_mut().find(|(s, _)| *s == run[0]) {
+                    Some((_, n)) => *n += run.len(),
+                    None => by_state.push((run[0], run.len())),
+                }
             }
         }
         let mut m = std::collections::BTreeMap::new();

@@ -839,8 +839,40 @@ fn commands_share_a_folder_and_each_run_has_a_manifest() {
             );
         }
     }
+    // A file changed in one byte, its size kept, is caught by its hash.
+    let csv = d.join("boundaries.csv");
+    let mut bytes = std::fs::read(&csv).unwrap();
+    let entry = map
+        .files
+        .iter()
+        .find(|f| f.name == "boundaries.csv")
+        .unwrap();
+    assert_eq!(entry.bytes, bytes.len() as u64);
+    assert_eq!(entry.xxh3, format!("{:016x}", gearopt::io::xxh3(&bytes)));
+    let last = bytes.len() - 2;
+    bytes[last] ^= 1;
+    std::fs::write(&csv, &bytes).unwrap();
+    assert!(read_manifest(&d, "map").is_err());
+    bytes[last] ^= 1;
+    std::fs::write(&csv, &bytes).unwrap();
+    assert_eq!(read_manifest(&d, "map").unwrap(), map);
     std::fs::write(d.join("map.csv"), "omega,b,n,impacts,label\n").unwrap();
     assert!(read_manifest(&d, "map").is_err());
+}
+
+/// The manifests' hash is XXH3-64 as the reference C implementation computes it (values from
+/// Python's `xxhash` 4.1, which wraps it: short, mid-size and long inputs, each a different
+/// code path), so that `xxhsum -H3` checks a file too.
+#[test]
+fn manifest_hash_is_xxh3_64() {
+    use gearopt::io::xxh3;
+    assert_eq!(xxh3(b""), 0x2d06_8005_38d3_94c2);
+    assert_eq!(xxh3(b"a"), 0xe6c6_32b6_1e96_4e1f);
+    assert_eq!(xxh3(b"omega,b,n,impacts,label\n"), 0xa351_972f_05b5_f912);
+    let ramp: Vec<u8> = (0..5).flat_map(|_| 0..=255u8).collect();
+    assert_eq!(xxh3(&ramp), 0x4844_b009_e164_352e);
+    let long: Vec<u8> = (0..100_000u32).map(|i| ((i * 7 + 3) % 251) as u8).collect();
+    assert_eq!(xxh3(&long), 0xd449_c3d3_e190_d6d6);
 }
 
 /// A closed stdout (`gearopt sweep … | head -1` after head has exited) is not a panic: the

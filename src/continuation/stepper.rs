@@ -253,26 +253,27 @@ impl<'a, S: Residual> Tracer<'a, S> {
         observe(&start);
         walk.branch.points.push(start);
         loop {
-            let last = walk
-                .branch
-                .points
-                .last()
-                .expect("branch has a start point")
-                .clone();
+            // The last point leaves the branch while a step from it is attempted (the walk is
+            // updated meanwhile; no copy of the point is made) and is put back after.
+            let last = walk.branch.points.pop().expect("branch has a start point");
             let Some(Accepted {
                 point: mut p,
                 cosang,
                 step,
             }) = self.attempt(&mut walk, &last)?
             else {
+                walk.branch.points.push(last);
                 continue;
             };
             p.kind = PointKind::Regular;
             walk.branch.steps += 1;
             walk.branch.iterations += p.iterations;
+            let fold = self.fold_between(&mut walk.branch, &last, &p);
+            walk.branch.points.push(last);
+            let last = walk.branch.points.len() - 1;
             // A fold between last and p is inserted, unless it lies beyond the range.
             let mut beyond = None;
-            if let Some(f) = self.fold_between(&mut walk.branch, &last, &p) {
+            if let Some(f) = fold {
                 if f.param() >= self.range.0 && f.param() <= self.range.1 {
                     observe(&f);
                     walk.branch.points.push(f);
@@ -284,7 +285,8 @@ impl<'a, S: Residual> Tracer<'a, S> {
             }
             let exit = beyond.as_ref().map(|f| f.param()).unwrap_or(p.param());
             if exit > self.range.1 || exit < self.range.0 {
-                let end = self.end_at_bound(&last, beyond.unwrap_or(p), exit, step);
+                let end =
+                    self.end_at_bound(&walk.branch.points[last], beyond.unwrap_or(p), exit, step);
                 observe(&end);
                 walk.branch.points.push(end);
                 break;
@@ -339,7 +341,7 @@ impl<'a, S: Residual> Tracer<'a, S> {
             return Err(ContinuationError::TooManySteps {
                 max_steps: st.max_steps,
                 param: last.param(),
-                points: walk.branch.points.len(),
+                points: walk.branch.points.len() + 1, // with `last`, out while attempted
             });
         }
         // Cap the parameter change of the step.
@@ -391,7 +393,7 @@ impl<'a, S: Residual> Tracer<'a, S> {
         if walk.ds < st.ds_min {
             return Err(ContinuationError::StepTooSmall {
                 param: last.param(),
-                points: walk.branch.points.len(),
+                points: walk.branch.points.len() + 1, // with `last`, out while attempted
                 ds: walk.ds,
                 last: walk.last_failure.clone(),
             });

@@ -1,12 +1,29 @@
 //! File output: every file is written atomically (a temporary file in the same directory,
-//! flushed, then renamed over the target). The only part of the library that writes files.
+//! flushed, then renamed over the target); a file alone is synced to disk first, the files of
+//! an [`OutputSet`] are vouched for by their synced manifest instead. The only part of the
+//! library that writes files.
 
 use crate::report::OutputError;
 use std::path::{Path, PathBuf};
 
-/// Write `contents` to `path` atomically: a temporary file in the same directory, flushed, then
-/// renamed over the target. Creates the directory if needed.
+/// Write `contents` to `path` atomically: a temporary file in the same directory, flushed and
+/// synced to disk, then renamed over the target. Creates the directory if needed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
+    replace_file(path, contents, Durability::Synced)
+}
+
+/// Whether a file is synced to disk before it replaces its target.
+#[derive(Clone, Copy, PartialEq)]
+enum Durability {
+    Synced,
+    /// Left to the operating system: for the files of an [`OutputSet`], whose synced manifest
+    /// records their sizes and hashes, so that a file a power failure lost or cut short fails
+    /// [`read_manifest`] instead of passing it.
+    Verified,
+}
+
+/// [`write_atomic`] with the given durability.
+fn replace_file(path: &Path, contents: &[u8], durability: Durability) -> Result<(), OutputError> {
     use std::io::Write;
     let err = |e: std::io::Error| OutputError::Io {
         path: path.display().to_string(),
@@ -24,7 +41,10 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
     let written = std::fs::File::create(&tmp)
         .and_then(|mut f| {
             f.write_all(contents)?;
-            f.sync_all()
+            match durability {
+                Durability::Synced => f.sync_all(),
+                Durability::Verified => Ok(()),
+            }
         })
         .and_then(|()| std::fs::rename(&tmp, path));
     written.map_err(|e| {
@@ -86,8 +106,11 @@ fn temporary_pid(name: &str) -> Option<u32> {
 
 /// The files of one command's run, made visible together (docs/model.md §13): the command's
 /// manifest `NAME.manifest.json` is removed before the first file is written and written last,
-/// listing every file with its size and FNV-1a hash. A reader (or a rerun) trusts the files of a
+/// listing every file with its size and XXH3 hash. A reader (or a rerun) trusts the files of a
 /// command only when [`read_manifest`] accepts its manifest; a run killed midway leaves none.
+/// Only the manifest is synced to disk: the files are checked against it, so one that a power
+/// failure lost or cut short fails the check (syncing a map's 12 MB table took 22 ms, 5 % of
+/// the command).
 pub struct OutputSet {
     dir: PathBuf,
     command: String,
@@ -99,8 +122,8 @@ pub struct OutputSet {
 pub struct ManifestFile {
     pub name: String,
     pub bytes: u64,
-    /// FNV-1a 64-bit hash of the contents, hexadecimal.
-    pub fnv1a: String,
+    /// XXH3 64-bit hash of the contents, 16 hexadecimal digits (as `xxhsum -H3` prints it).
+    pub xxh3: String,
 }
 
 /// The manifest of one command's run in an output folder.
@@ -208,7 +231,7 @@ pub fn read_manifest(dir: &Path, command: &str) -> Result<Manifest, OutputError>
     for f in &m.files {
         let p = dir.join(&f.name);
         let bytes = std::fs::read(&p).map_err(|e| io_error(&p, e))?;
-        if bytes.len() as u64 != f.bytes || format!("{:016x}", fnv1a(&bytes)) != f.fnv1a {
+        if bytes.len() as u64 != f.bytes || format!("{:016x}", xxh3(&bytes)) != f.xxh3 {
             return Err(io_error(
                 &p,
                 std::io::Error::other(format!(
@@ -233,28 +256,31 @@ fn check_tokens(name: &str, contents: &[u8]) -> Result<(), OutputError> {
     }
 }
 
-/// Write `dir/name` atomically (its tokens checked by the caller); its manifest entry. The
-/// fingerprint is computed while the bytes go to disk.
+/// Write `dir/name` atomically, not synced (its tokens checked by the caller); its manifest
+/// entry. The fingerprint is computed while the bytes are written.
 fn fingerprinted_write(
     dir: &Path,
     name: &str,
     contents: &[u8],
 ) -> Result<ManifestFile, OutputError> {
     let path = dir.join(name);
-    let (hash, written) = rayon::join(|| fnv1a(contents), || write_atomic(&path, contents));
+    let (hash, written) = rayon::join(
+        || xxh3(contents),
+        || replace_file(&path, contents, Durability::Verified),
+    );
     written?;
     Ok(ManifestFile {
         name: name.to_string(),
         bytes: contents.len() as u64,
-        fnv1a: format!("{hash:016x}"),
+        xxh3: format!("{hash:016x}"),
     })
 }
 
-/// FNV-1a, 64 bits: a cheap fingerprint of a file (not a cryptographic hash).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
+/// XXH3, 64 bits: a fingerprint of a file (not a cryptographic hash), at memory speed (FNV-1a,
+/// one byte per multiplication, took 17 ms for a map's 12 MB table, the longest step of its
+/// writing).
+pub fn xxh3(bytes: &[u8]) -> u64 {
+    xxhash_rust::xxh3::xxh3_64(bytes)
 }
 
 /// The first non-finite token of a text file (`NaN`, `inf`, `infinity`, any case, as a whole
