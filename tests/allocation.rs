@@ -53,10 +53,11 @@ fn allocations_per_branch_point_are_a_small_constant() {
     let p = common::paper();
     // The paper's sweep (first order and AFT H = 5) and a row of the b-plane map (first
     // order, the map's coarser steps), each with stability at every point. Measured on
-    // 2026-12-24: 19.0, 26.2 and 15.5 per point (the bounds leave ≈ 8 % for the threads'
-    // buffers, which depend on the scheduling), after the structure's decoupled exponents
-    // were shared and a point's stability moved from its track instead of copied (before
-    // them, 2026-12-23: 22.2, 30.1 and 18.6; 2026-12-20: 23.0, 31.3 and 22.4); before the
+    // 2026-12-24: 17.1, 24.2 and 13.6 per point (the bounds leave ≈ 8 % for the threads'
+    // buffers, which depend on the scheduling), after the continuation stopped copying the
+    // point it steps from (before, the same day: 19.0, 26.2 and 15.5, after the structure's
+    // decoupled exponents were shared and a point's stability moved from its track instead
+    // of copied; 2026-12-23: 22.2, 30.1 and 18.6; 2026-12-20: 23.0, 31.3 and 22.4); before the
     // null vectors shared one buffer per point, a row took 30.
     let mut aft = p.sweep.clone();
     aft.form = Form::Aft {
@@ -67,9 +68,9 @@ fn allocations_per_branch_point_are_a_small_constant() {
     let b = gearopt::config::load_problem(&path, &[]).expect("plane_b.toml");
     let row = b.map.as_ref().expect("map plane").row_sweep();
     let cases = [
-        ("paper, first order", &p.model, p.sweep.clone(), 20.6),
-        ("paper, AFT H = 5", &p.model, aft, 28.5),
-        ("b-plane map row at b = 1", &b.model, row, 16.8),
+        ("paper, first order", &p.model, p.sweep.clone(), 18.5),
+        ("paper, AFT H = 5", &p.model, aft, 26.1),
+        ("b-plane map row at b = 1", &b.model, row, 14.7),
     ];
     for (name, model, cfg, bound) in cases {
         let (allocs, corrector, evaluations) = per_point(model, &cfg);
