@@ -1,6 +1,7 @@
 //! Issue 4 target: full multi-harmonic (AFT) sweep of problems/paper.toml with H = 9 ≤ 50 ms.
 //! Also H = 1, 5, 15, the dense Hill computation at every point (`stability.track = false`) and
-//! the continuation alone (no stability) for the breakdown.
+//! the continuation alone (no stability) for the breakdown; first the machine's speed at the
+//! time (`machine_reference`, `support/reference.rs`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
@@ -8,6 +9,9 @@ use gearopt::hbm::Form;
 use gearopt::response::{sweep, trace_branch};
 use std::path::Path;
 use std::time::Duration;
+
+#[path = "support/reference.rs"]
+mod reference;
 
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
@@ -55,5 +59,5 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, reference::machine_reference, bench);
 criterion_main!(benches);

@@ -4,7 +4,8 @@
 //! what the `gearopt map problems/plane_b.toml` command does after the computation: its files
 //! built, and built and written as one output set; and the AFT H = 5 map of
 //! `problems/plane_b.toml` (issue 16 target: ≤ 3 s for the command), with the rows sharing the
-//! largest b's branch (docs/model.md §7.1) and with every row traced in full.
+//! largest b's branch (docs/model.md §7.1) and with every row traced in full. First the
+//! machine's speed at the time (`machine_reference`, `support/reference.rs`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
@@ -13,6 +14,9 @@ use gearopt::map::domain_map;
 use gearopt::report::map::{map_files, MapSummary};
 use std::path::Path;
 use std::time::Duration;
+
+#[path = "support/reference.rs"]
+mod reference;
 
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
@@ -82,5 +86,5 @@ fn bench(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, reference::machine_reference, bench);
 criterion_main!(benches);

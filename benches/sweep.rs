@@ -1,11 +1,15 @@
 //! Issue 2 target: one full first-order sweep of problems/paper.toml over [0.05, 2.0] ≤ 5 ms.
-//! Prints the number of branch points and corrector iterations alongside.
+//! Prints the number of branch points and corrector iterations alongside; first the machine's
+//! speed at the time (`machine_reference`, `support/reference.rs`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
 use gearopt::response::sweep;
 use gearopt::solver::Method;
 use std::path::Path;
+
+#[path = "support/reference.rs"]
+mod reference;
 
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
@@ -31,5 +35,5 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, reference::machine_reference, bench);
 criterion_main!(benches);

@@ -858,16 +858,25 @@ fn commands_share_a_folder_and_each_run_has_a_manifest() {
     assert_eq!(read_manifest(&d, "map").unwrap(), map);
     std::fs::write(d.join("map.csv"), "omega,b,n,impacts,label\n").unwrap();
     assert!(read_manifest(&d, "map").is_err());
+    // A manifest of an older gearopt (FNV-1a hashes) is refused, saying so.
+    let old = r#"{"command": "map", "gearopt": "0.1.0", "files": [{"name": "map.csv", "bytes": 1, "fnv1a": "0000000000000000"}]}"#;
+    std::fs::write(d.join("map.manifest.json"), old).unwrap();
+    let e = read_manifest(&d, "map").unwrap_err().to_string();
+    assert!(e.contains("older gearopt") && e.contains("rerun"), "{e}");
 }
 
 /// The manifests' hash is XXH3-64 as the reference C implementation computes it (values from
-/// Python's `xxhash` 4.1, which wraps it: short, mid-size and long inputs, each a different
-/// code path), so that `xxhsum -H3` checks a file too.
+/// Python's `xxhash` 4.1, which wraps it; inputs of 0, 1, 7, 16, 25, 200, 1 280 and 100 000
+/// bytes, each length class a different code path), the value `xxhsum -H3` prints.
 #[test]
 fn manifest_hash_is_xxh3_64() {
     use gearopt::io::xxh3;
     assert_eq!(xxh3(b""), 0x2d06_8005_38d3_94c2);
     assert_eq!(xxh3(b"a"), 0xe6c6_32b6_1e96_4e1f);
+    assert_eq!(xxh3(b"abcdefg"), 0x5a40_dc3f_d44c_052f);
+    assert_eq!(xxh3(b"omega,b,n,impact"), 0x8223_f613_7894_2b6d);
+    let short: Vec<u8> = (0..200u8).collect();
+    assert_eq!(xxh3(&short), 0xf42a_8864_feaf_0703);
     assert_eq!(xxh3(b"omega,b,n,impacts,label\n"), 0xa351_972f_05b5_f912);
     let ramp: Vec<u8> = (0..5).flat_map(|_| 0..=255u8).collect();
     assert_eq!(xxh3(&ramp), 0x4844_b009_e164_352e);

@@ -301,3 +301,23 @@ fn continued_exponents_through_a_coalescence_on_the_axis() {
     let kinds = assert_continued_equals_dense(&p.model, cfg);
     assert!(kinds.contains("fold"), "{kinds:?}");
 }
+
+/// The label counts of a map with many states (paper b plane, 121 × 9, a failed row added)
+/// equal a plain count of every grid point's label.
+#[test]
+fn label_counts_equal_a_count_point_by_point() {
+    let p = common::paper();
+    let mut m = compute(&p.model, &config(Param::B, (0.1, 2.0), 121, 9));
+    let mut failed = m.rows[0].clone();
+    failed.states.iter_mut().for_each(|s| *s = None);
+    m.rows.push(failed);
+    m.ys.push(2.5);
+    let mut naive = std::collections::BTreeMap::<String, usize>::new();
+    for j in 0..m.rows.len() {
+        for i in 0..m.xs.len() {
+            *naive.entry(m.label(i, j)).or_insert(0) += 1;
+        }
+    }
+    assert!(naive.len() >= 5, "{naive:?}");
+    assert_eq!(m.counts(), naive.into_iter().collect::<Vec<_>>());
+}

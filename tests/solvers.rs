@@ -56,3 +56,53 @@ fn non_convergence_is_a_typed_error() {
         other => panic!("expected NotConverged, got {other:?}"),
     }
 }
+
+/// A continuation stopped by `max_steps` (and one stopped by `ds_min`) reports the points of
+/// the branch it had: the observer saw each of them (the point stepped from is counted too,
+/// though the tracer holds it apart from the branch while it attempts the step).
+#[test]
+fn a_stopped_continuation_counts_its_points() {
+    use gearopt::continuation::{ContinuationError, Settings, Tracer};
+    let p = common::paper();
+    let mut sys = Hbm::new(&p.model, &Form::Df);
+    let w0 = 0.3;
+    let mut x = sys.linear_guess(w0);
+    solve_at(&mut sys, &mut x, w0, &SolverSettings::default()).expect("solution at Ω = 0.3");
+    for max_steps in [1, 4, 9] {
+        let settings = Settings {
+            max_steps,
+            ..Settings::default()
+        };
+        let mut observed = 0;
+        let r = Tracer::new(&mut sys, &settings, &SolverSettings::default(), (0.1, 2.5))
+            .trace_observed(&x, w0, 1.0, |_| observed += 1);
+        match r {
+            Err(ContinuationError::TooManySteps { points, .. }) => {
+                assert_eq!(points, observed, "max_steps = {max_steps}");
+                assert!(
+                    points > max_steps / 2,
+                    "max_steps = {max_steps}: {points} points"
+                );
+            }
+            other => panic!("max_steps = {max_steps}: expected TooManySteps, got {other:?}"),
+        }
+    }
+    // No corrector can converge in one iteration from an arc-length step: the step halves
+    // below ds_min after the start point only.
+    let settings = Settings {
+        ds_min: 1e-3,
+        ..Settings::default()
+    };
+    let one = SolverSettings {
+        max_iter: 1,
+        tol: 1e-14,
+        ..SolverSettings::default()
+    };
+    let mut observed = 0;
+    let r = Tracer::new(&mut sys, &settings, &one, (0.1, 2.5))
+        .trace_observed(&x, w0, 1.0, |_| observed += 1);
+    match r {
+        Err(ContinuationError::StepTooSmall { points, .. }) => assert_eq!(points, observed),
+        other => panic!("expected StepTooSmall, got {other:?}"),
+    }
+}

@@ -270,7 +270,7 @@ impl<'a, S: Residual> Tracer<'a, S> {
             walk.branch.iterations += p.iterations;
             let fold = self.fold_between(&mut walk.branch, &last, &p);
             walk.branch.points.push(last);
-            let last = walk.branch.points.len() - 1;
+            let last_at = walk.branch.points.len() - 1;
             // A fold between last and p is inserted, unless it lies beyond the range.
             let mut beyond = None;
             if let Some(f) = fold {
@@ -285,8 +285,12 @@ impl<'a, S: Residual> Tracer<'a, S> {
             }
             let exit = beyond.as_ref().map(|f| f.param()).unwrap_or(p.param());
             if exit > self.range.1 || exit < self.range.0 {
-                let end =
-                    self.end_at_bound(&walk.branch.points[last], beyond.unwrap_or(p), exit, step);
+                let end = self.end_at_bound(
+                    &walk.branch.points[last_at],
+                    beyond.unwrap_or(p),
+                    exit,
+                    step,
+                );
                 observe(&end);
                 walk.branch.points.push(end);
                 break;

@@ -13,13 +13,14 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
 }
 
 /// Whether a file is synced to disk before it replaces its target.
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 enum Durability {
+    /// On disk when the write returns (a file alone, a manifest).
     Synced,
     /// Left to the operating system: for the files of an [`OutputSet`], whose synced manifest
     /// records their sizes and hashes, so that a file a power failure lost or cut short fails
     /// [`read_manifest`] instead of passing it.
-    Verified,
+    Unsynced,
 }
 
 /// [`write_atomic`] with the given durability.
@@ -43,7 +44,7 @@ fn replace_file(path: &Path, contents: &[u8], durability: Durability) -> Result<
             f.write_all(contents)?;
             match durability {
                 Durability::Synced => f.sync_all(),
-                Durability::Verified => Ok(()),
+                Durability::Unsynced => Ok(()),
             }
         })
         .and_then(|()| std::fs::rename(&tmp, path));
@@ -104,13 +105,12 @@ fn temporary_pid(name: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
-/// The files of one command's run, made visible together (docs/model.md §13): the command's
+/// The files of one command's run, made visible together (docs/model.md §13.2): the command's
 /// manifest `NAME.manifest.json` is removed before the first file is written and written last,
 /// listing every file with its size and XXH3 hash. A reader (or a rerun) trusts the files of a
 /// command only when [`read_manifest`] accepts its manifest; a run killed midway leaves none.
 /// Only the manifest is synced to disk: the files are checked against it, so one that a power
-/// failure lost or cut short fails the check (syncing a map's 12 MB table took 22 ms, 5 % of
-/// the command).
+/// failure lost or cut short fails the check.
 pub struct OutputSet {
     dir: PathBuf,
     command: String,
@@ -122,7 +122,8 @@ pub struct OutputSet {
 pub struct ManifestFile {
     pub name: String,
     pub bytes: u64,
-    /// XXH3 64-bit hash of the contents, 16 hexadecimal digits (as `xxhsum -H3` prints it).
+    /// XXH3 64-bit hash of the contents, 16 hexadecimal digits (those `xxhsum -H3` prints
+    /// after `XXH3_`).
     pub xxh3: String,
 }
 
@@ -226,7 +227,14 @@ pub fn read_manifest(dir: &Path, command: &str) -> Result<Manifest, OutputError>
     let text = std::fs::read_to_string(&path).map_err(|e| io_error(&path, e))?;
     let m: Manifest = serde_json::from_str(&text).map_err(|e| OutputError::Serialise {
         what: path.display().to_string(),
-        message: e.to_string(),
+        // Manifests before XXH3 listed FNV-1a hashes: their sets are not checked, but rerun.
+        message: if text.contains("\"fnv1a\"") {
+            "a manifest of an older gearopt (FNV-1a hashes, not XXH3): rerun the command to \
+             write its files again"
+                .to_string()
+        } else {
+            e.to_string()
+        },
     })?;
     for f in &m.files {
         let p = dir.join(&f.name);
@@ -266,7 +274,7 @@ fn fingerprinted_write(
     let path = dir.join(name);
     let (hash, written) = rayon::join(
         || xxh3(contents),
-        || replace_file(&path, contents, Durability::Verified),
+        || replace_file(&path, contents, Durability::Unsynced),
     );
     written?;
     Ok(ManifestFile {
@@ -276,9 +284,8 @@ fn fingerprinted_write(
     })
 }
 
-/// XXH3, 64 bits: a fingerprint of a file (not a cryptographic hash), at memory speed (FNV-1a,
-/// one byte per multiplication, took 17 ms for a map's 12 MB table, the longest step of its
-/// writing).
+/// XXH3, 64 bits: the fingerprint of a file in a manifest (docs/model.md §13.2; not a
+/// cryptographic hash), computed at memory speed.
 pub fn xxh3(bytes: &[u8]) -> u64 {
     xxhash_rust::xxh3::xxh3_64(bytes)
 }
