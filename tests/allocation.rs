@@ -1,10 +1,10 @@
 //! Issue 16: no allocation in the per-point hot loops of the continuation, the condensation,
 //! the forcing and the stability. A counting allocator around whole sweeps: what a branch
-//! point allocates is its own storage (the point, its exponents, the continued roots and their
-//! null vectors in one buffer, a few per-step lists), a constant per point, while the work per
-//! point is tens of Newton iterations (corrector, continued exponents) and harmonic
-//! evaluations — an allocation in any of those loops would multiply the count. This file holds
-//! one test, so that no other test allocates while it counts.
+//! point allocates is its own storage (the point and its exponents; the continued roots and
+//! their null vectors, in buffers handed on from a track no event needs), a constant per point,
+//! while the work per point is tens of Newton iterations (corrector, continued exponents) and
+//! harmonic evaluations — an allocation in any of those loops would multiply the count. This
+//! file holds one test, so that no other test allocates while it counts.
 
 mod common;
 use gearopt::hbm::Form;
@@ -53,12 +53,16 @@ fn allocations_per_branch_point_are_a_small_constant() {
     let p = common::paper();
     // The paper's sweep (first order and AFT H = 5) and a row of the b-plane map (first
     // order, the map's coarser steps), each with stability at every point. Measured on
-    // 2026-12-24: 17.1, 24.2 and 13.6 per point (the bounds leave ≈ 8 % for the threads'
-    // buffers, which depend on the scheduling), after the continuation stopped copying the
-    // point it steps from (before, the same day: 19.0, 26.2 and 15.5, after the structure's
-    // decoupled exponents were shared and a point's stability moved from its track instead
-    // of copied; 2026-12-23: 22.2, 30.1 and 18.6; 2026-12-20: 23.0, 31.3 and 22.4); before the
-    // null vectors shared one buffer per point, a row took 30.
+    // 2026-12-24 (third sitting): 11.2, 18.0 and 7.5 per point (the bounds leave ≈ 8 % for
+    // the threads' buffers, which depend on the scheduling), after a run's points stopped
+    // being copies of the branch's, the step's guesses, the band-edge lists and T for a start
+    // vector moved to per-thread buffers (its two solves done in place), and a track no event
+    // is located from gives its roots and null vectors to the next step (before, the same
+    // day: 17.1, 24.2 and 13.6, after the continuation stopped copying the point it steps
+    // from; 19.0, 26.2 and 15.5 after the structure's decoupled exponents were shared and a
+    // point's stability moved from its track instead of copied; 2026-12-23: 22.2, 30.1 and
+    // 18.6; 2026-12-20: 23.0, 31.3 and 22.4); before the null vectors shared one buffer per
+    // point, a row took 30.
     let mut aft = p.sweep.clone();
     aft.form = Form::Aft {
         harmonics: 5,
@@ -68,9 +72,9 @@ fn allocations_per_branch_point_are_a_small_constant() {
     let b = gearopt::config::load_problem(&path, &[]).expect("plane_b.toml");
     let row = b.map.as_ref().expect("map plane").row_sweep();
     let cases = [
-        ("paper, first order", &p.model, p.sweep.clone(), 18.5),
-        ("paper, AFT H = 5", &p.model, aft, 26.1),
-        ("b-plane map row at b = 1", &b.model, row, 14.7),
+        ("paper, first order", &p.model, p.sweep.clone(), 12.1),
+        ("paper, AFT H = 5", &p.model, aft, 19.4),
+        ("b-plane map row at b = 1", &b.model, row, 8.1),
     ];
     for (name, model, cfg, bound) in cases {
         let (allocs, corrector, evaluations) = per_point(model, &cfg);

@@ -1,7 +1,8 @@
 //! Floquet exponents continued along a branch (stability::tracking, docs/model.md §5) against the
 //! dense Hill computation: the condensed characteristic matrix at s = 0 is the harmonic-balance
 //! Jacobian, its roots are the Hill eigenvalues, and a sweep with continued exponents gives the
-//! dense exponents and verdicts at every point.
+//! dense exponents and verdicts at every point. The buffers the continuation of the exponents
+//! reuses from point to point leave every result as on fresh threads.
 
 mod common;
 use gearopt::hbm::{Form, Hbm};
@@ -362,4 +363,70 @@ fn exponents_at_located_stability_changes_are_the_located_points_own() {
         checked >= 4,
         "only {checked} located stability changes checked"
     );
+}
+
+/// The last of `sweeps`, run in order on one new thread (`pool = false`: serial sweeps), or
+/// on a new pool of two threads (streamed ones), as text: every field of the response.
+fn last_of(sweeps: Vec<(Model, SweepConfig)>, pool: bool) -> String {
+    let run = move || {
+        let mut last = String::new();
+        for (m, c) in &sweeps {
+            last = format!("{:?}", sweep(m, c).unwrap());
+        }
+        last
+    };
+    if pool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(run)
+    } else {
+        std::thread::spawn(run).join().unwrap()
+    }
+}
+
+/// The per-thread buffers the continued exponents reuse (the Newton workspace, the guesses,
+/// the band-edge lists, the roots and null vectors of released tracks) cannot change a result:
+/// the paper's sweep on fresh threads equals, to the bit (every field of the response), the
+/// same sweep on threads whose buffers an AFT H = 5 sweep (another order) and a first-order
+/// sweep at half the backlash left behind — serially on one thread, and analysed while
+/// traced on a pool of two.
+#[test]
+fn reused_buffers_do_not_change_a_result() {
+    let p = common::paper();
+    let mut half_b = p.model.clone();
+    half_b.b *= 0.5;
+    let mut texts = Vec::new();
+    for parallel in [false, true] {
+        let mut cfg = p.sweep.clone();
+        cfg.parallel = parallel;
+        let mut other = cfg.clone();
+        other.form = aft(5);
+        let fresh = last_of(vec![(p.model.clone(), cfg.clone())], parallel);
+        let before = vec![(p.model.clone(), other), (half_b.clone(), cfg.clone())];
+        let reused = last_of([before, vec![(p.model.clone(), cfg)]].concat(), parallel);
+        assert!(
+            fresh == reused,
+            "parallel = {parallel}: the responses differ"
+        );
+        texts.push(fresh);
+    }
+    assert!(
+        texts[0] == texts[1],
+        "the streamed analysis differs from the serial one"
+    );
+    // The sweep locates events (stability changes and grazing points, each from the
+    // exponents at its segment's start) and continues most points (the buffers in use).
+    let r = sweep(&p.model, &p.sweep).unwrap();
+    let located = r.points.iter().filter(|q| q.event.is_some()).count();
+    assert!(
+        !r.bifurcations.is_empty() && located > r.folds.len(),
+        "{located} events"
+    );
+    let continued = r
+        .points
+        .iter()
+        .filter(|q| q.stability.skipped_copies.is_none());
+    assert!(continued.count() * 2 > r.points.len());
 }

@@ -129,6 +129,19 @@ impl Point {
     pub fn x(&self) -> &[f64] {
         &self.y[..self.y.len() - 1]
     }
+
+    /// The point without its vectors `y` and `tangent` (arc length, iterations and kind
+    /// kept): a placeholder the owner of the vectors fills by moving them in, instead of a
+    /// copy of them.
+    pub(crate) fn shell(&self) -> Point {
+        Point {
+            y: Vec::new(),
+            tangent: Vec::new(),
+            s: self.s,
+            iterations: self.iterations,
+            kind: self.kind,
+        }
+    }
 }
 
 /// Role of a branch point.

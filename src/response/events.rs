@@ -175,9 +175,9 @@ pub(super) fn events_between(
                     .stability
             }
         };
-        let mut sp = point_of(sys, &p, stability, true);
+        let mut sp = point_of(sys, p, stability, true);
         if stability_change {
-            sp.event = Some(Event::Bifurcation(sp.stability.crossing(p.param())));
+            sp.event = Some(Event::Bifurcation(sp.stability.crossing(sp.omega())));
             sp.stable = false;
         } else {
             sp.event = Some(ev);

@@ -404,7 +404,7 @@ pub fn sweep_from(
         pipeline::trace_and_analyse(sys, x, omega, direction, cfg)
     } else {
         let branch = trace_from(sys, x, omega, direction, cfg, |_| {})?;
-        pipeline::analyse_branch(sys, &branch, cfg)
+        pipeline::analyse_branch(sys, branch, cfg)
     }
 }
 

@@ -48,7 +48,10 @@ fn dense(sys: &mut Hbm, p: &Point, st: &StabilitySettings) -> Result<Stability, 
 
 /// A run of consecutive branch points analysed with continued exponents.
 struct AnalysedRun {
+    /// The points' analyses, each with the [`Point::shell`] of its branch point.
     points: Vec<SweepPoint>,
+    /// The points' exponents with what continues them; released ([`Track::release`]) where
+    /// nothing will continue from or locate an event with them.
     tracks: Vec<Track>,
     /// Points whose exponents were continued.
     continued: usize,
@@ -133,7 +136,8 @@ impl AnalysedRun {
             let after = pts.get(j + 1).or(piece.next);
             if !in_window(cfg.window, before, p, after) {
                 let stability = Stability::not_analysed();
-                self.points.push(point_of(sys, p, stability.clone(), false));
+                self.points
+                    .push(analysis_of(sys, p, stability.clone(), false));
                 self.tracks.push(Track::detached(stability, p.s));
                 self.last_continued = false;
                 continue;
@@ -141,10 +145,26 @@ impl AnalysedRun {
             let (mut t, cont) = stability_near(sys, p, st, self.tracks.last())?;
             self.continued += cont as usize;
             self.last_continued = cont;
-            self.points.push(point_of(sys, p, t.take_stability(), true));
+            self.points
+                .push(analysis_of(sys, p, t.take_stability(), true));
             self.tracks.push(t);
+            self.release_behind(sys.model().b);
         }
         Ok(())
+    }
+
+    /// Hands the buffers of the track before the last one to the next continued step
+    /// ([`Track::release`]) unless an event is to be located on the segment between them: only
+    /// the last track is continued from, and an event is located from the exponents at its
+    /// segment's start. The test is the one that selects the segments whose events are
+    /// located ([`events_to_locate`], in `analyse_chunk` and `finish_branch`).
+    fn release_behind(&mut self, backlash: f64) {
+        let n = self.points.len();
+        if n < 2 || !events_to_locate(&self.points[n - 2], &self.points[n - 1], backlash).is_empty()
+        {
+            return;
+        }
+        self.tracks[n - 2].release();
     }
 
     /// The check of the run's end (`last`: its last point, `next`: the branch point after
@@ -174,16 +194,26 @@ fn same_stability(a: &Stability, b: &Stability) -> bool {
     a.stable == b.stable && tracking::same_exponents(&a.exponents, &b.exponents, 1e-7)
 }
 
+/// The sweep point of the branch point `p` with its stability: λ extremes, impact index, the
+/// stable verdict (a fold is marginal) and a fold's event.
 pub(super) fn point_of(
     sys: &mut Hbm,
-    p: &Point,
+    p: Point,
     stability: Stability,
     analysed: bool,
 ) -> SweepPoint {
+    let q = analysis_of(sys, &p, stability, analysed);
+    SweepPoint { point: p, ..q }
+}
+
+/// The per-point quantities of [`point_of`] with the point's [`Point::shell`]: the runs of a
+/// branch are analysed from the branch's points, which [`finish_branch`] then moves into
+/// them (a run's points would otherwise be copies).
+fn analysis_of(sys: &mut Hbm, p: &Point, stability: Stability, analysed: bool) -> SweepPoint {
     let (lmin, lmax) = sys.lambda_extremes(p.x());
     let b = sys.model().b;
     SweepPoint {
-        point: p.clone(),
+        point: p.shell(),
         lambda_min: lmin,
         lambda_max: lmax,
         stable: stability.stable && p.kind != PointKind::Fold,
@@ -197,7 +227,7 @@ pub(super) fn point_of(
 /// Analyse a traced branch: per-point quantities, located events, summaries.
 pub(super) fn analyse_branch(
     sys: &mut Hbm,
-    branch: &Branch,
+    branch: Branch,
     cfg: &SweepConfig,
 ) -> Result<FrequencyResponse, SweepError> {
     let st = cfg.stability;
@@ -357,7 +387,26 @@ impl<'a> Stream<'a> {
                 if events_to_locate(a, b, sys.model().b).is_empty() {
                     continue;
                 }
-                let (a, b, t) = (a.clone(), b.clone(), run.tracks[j - 1].clone());
+                // The segment's ends with their points (the run holds shells): the chunk's,
+                // and before them `prev` (always there: j − 1 ≥ before − 1, and a chunk after
+                // the run's first has the point before it; were one missing, `finish_branch`
+                // would locate the segment, as every segment not located here).
+                let point = |i: usize| match i.checked_sub(before) {
+                    Some(c) => chunk.get(c),
+                    None => prev.as_ref().filter(|_| i + 1 == before),
+                };
+                let (Some(pa), Some(pb)) = (point(j - 1), point(j)) else {
+                    continue;
+                };
+                let a = SweepPoint {
+                    point: pa.clone(),
+                    ..a.clone()
+                };
+                let b = SweepPoint {
+                    point: pb.clone(),
+                    ..b.clone()
+                };
+                let t = run.tracks[j - 1].clone();
                 let mut s = self.template.clone();
                 sc.spawn(move |_| {
                     let e = events_between(&mut s, &a, &b, &t, self.cfg);
@@ -427,13 +476,14 @@ pub(super) fn trace_and_analyse(
         .collect::<Result<Vec<AnalysedRun>, _>>()?;
     let mut events = stream.located.into_inner().unwrap_or_default();
     events.sort_by_key(|(k, _)| *k);
-    finish_branch(sys, &branch, runs, events, cfg)
+    finish_branch(sys, branch, runs, events, cfg)
 }
 
-/// Checks the runs, then locates the events and summarises the branch.
+/// Checks the runs, moves the branch's points into their analyses, then locates the events and
+/// summarises the branch.
 fn finish_branch(
     sys: &mut Hbm,
-    branch: &Branch,
+    mut branch: Branch,
     mut runs: Vec<AnalysedRun>,
     events: Vec<(usize, Result<SegmentEvents, StabilityError>)>,
     cfg: &SweepConfig,
@@ -486,11 +536,20 @@ fn finish_branch(
         located.push(e.transpose()?);
     }
     let continued = runs.iter().map(|r| r.continued).sum();
-    let mut base = Vec::with_capacity(pts.len());
+    let mut base: Vec<SweepPoint> = Vec::with_capacity(pts.len());
     let mut tracks = Vec::with_capacity(pts.len());
     for r in runs {
         base.extend(r.points);
         tracks.extend(r.tracks);
+    }
+    // The runs cover the branch point by point, in order (each analysis has its point).
+    assert_eq!(
+        base.len(),
+        branch.points.len(),
+        "a run per stretch of the branch"
+    );
+    for (q, p) in base.iter_mut().zip(branch.points.drain(..)) {
+        q.point = p;
     }
     // Locate grazing points and non-fold stability changes between consecutive points (each
     // segment independently, so in parallel); an event whose location fails is counted (the
@@ -518,7 +577,7 @@ fn finish_branch(
     }
     let mut r = summarise(
         points,
-        branch,
+        &branch,
         sys.model(),
         *sys.form(),
         (cfg.omega_min, cfg.omega_max),

@@ -40,6 +40,30 @@ use std::borrow::Cow;
 use std::f64::consts::PI;
 use std::sync::Arc;
 
+/// Buffers lent by this thread to one user at a time — taken at its start and given back at
+/// its end, or handed on by one user to the next (a released track's roots, see
+/// [`tracking::Track`]) — so that the per-point loops of a map (a few hundred thousand
+/// continued steps) reuse them instead of allocating; a nested user finds none and makes its
+/// own. A lent buffer is cleared or overwritten before it is read, so reuse cannot change a
+/// result.
+struct Spare<T: 'static>(&'static std::thread::LocalKey<std::cell::Cell<Option<T>>>);
+
+impl<T: Default> Spare<T> {
+    fn take(&self) -> T {
+        self.0.with(|c| c.take()).unwrap_or_default()
+    }
+    fn give_back(&self, t: T) {
+        self.0.with(|c| c.set(Some(t)));
+    }
+}
+
+thread_local! {
+    static EDGE_WORK: std::cell::Cell<Option<EdgeWork>> = const { std::cell::Cell::new(None) };
+}
+/// The band-edge pairs of [`real_multiplier_pairs`] and those it keeps.
+type EdgeWork = (Vec<Complex64>, Vec<Complex64>);
+const EDGES: Spare<EdgeWork> = Spare(&EDGE_WORK);
+
 /// Settings of the exponent selection (problem-file section `[stability]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -222,18 +246,20 @@ fn within_conj_tol(d: Complex64, z: Complex64) -> bool {
 /// parts are two real multipliers, each counted once. An edge pair whose mirror partner has the
 /// same real part is a genuine complex pair with its copy, and a lone edge pair is a genuine
 /// complex pair whose copy the truncation lacks: both count twice.
-fn real_multiplier_pairs(eig: &[Complex64], omega: f64, st: &StabilitySettings) -> Vec<Complex64> {
+fn real_multiplier_pairs<'a>(
+    eig: &[Complex64],
+    omega: f64,
+    st: &StabilitySettings,
+    (edge, out): &'a mut EdgeWork,
+) -> &'a [Complex64] {
     let t = 2.0 * PI / omega;
-    let edge: Vec<Complex64> = eig
-        .iter()
-        .copied()
-        .filter(|z| {
-            z.im > 0.0
-                && (z.im - 0.5 * omega).abs() <= st.edge_tol * omega
-                && eig.iter().any(|&w| within_conj_tol(w - z.conj(), *z))
-        })
-        .collect();
-    let mut out = Vec::new();
+    edge.clear();
+    edge.extend(eig.iter().copied().filter(|z| {
+        z.im > 0.0
+            && (z.im - 0.5 * omega).abs() <= st.edge_tol * omega
+            && eig.iter().any(|&w| within_conj_tol(w - z.conj(), *z))
+    }));
+    out.clear();
     for (i, &p) in edge.iter().enumerate() {
         let partner = edge
             .iter()
@@ -356,7 +382,9 @@ pub(crate) fn select(
             .total_cmp(&y.im.abs())
             .then(y.re.total_cmp(&x.re))
     });
-    let real_type = real_multiplier_pairs(eig, omega, settings);
+    // The band-edge bookkeeping in this thread's spare buffers.
+    let mut work = EDGES.take();
+    let real_type = real_multiplier_pairs(eig, omega, settings, &mut work);
     let mut selected: Vec<Complex64> = Vec::with_capacity(want);
     let mut skipped = 0;
     let mut reach = f64::INFINITY;
@@ -390,6 +418,7 @@ pub(crate) fn select(
     if selected.len() < want {
         reach = f64::INFINITY;
     }
+    EDGES.give_back(work);
     tracking::sort_exponents(&mut selected);
     Selection {
         exponents: selected,

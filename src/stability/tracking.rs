@@ -51,7 +51,7 @@
 //! Otherwise the caller falls back to the dense computation, which also starts every run of
 //! points and is compared with the continued set at the end of each run ([`same_exponents`]).
 
-use super::{conj_tol, StabilitySettings};
+use super::{conj_tol, Spare, StabilitySettings};
 use super::{hill_eigenvalues, select, Stability, StabilityError};
 use crate::hbm::basis;
 use crate::linalg::{
@@ -125,29 +125,20 @@ const WHOLE_MAX: usize = 24;
 /// an earlier version of the continuation did not carry them and was slower with it).
 const WHOLE_FALLBACK_MAX: usize = 80;
 
-/// Buffers lent by this thread to one user at a time: taken at its start and given back at
-/// its end, so that the per-point loops of a map (a few hundred thousand continued steps)
-/// reuse them instead of allocating; a nested user finds none and makes its own. A lent
-/// buffer is overwritten before it is read, so reuse cannot change a result.
-struct Spare<T: 'static>(&'static std::thread::LocalKey<std::cell::Cell<Option<T>>>);
-
-impl<T: Default> Spare<T> {
-    fn take(&self) -> T {
-        self.0.with(|c| c.take()).unwrap_or_default()
-    }
-    fn give_back(&self, t: T) {
-        self.0.with(|c| c.set(Some(t)));
-    }
-}
-
 thread_local! {
     static NEWTON_WORK: std::cell::Cell<Option<NewtonWork>> = const { std::cell::Cell::new(None) };
     static CLUSTER_WORK: std::cell::Cell<Option<ClusterWork>> = const { std::cell::Cell::new(None) };
     static EIGENVALUE_WORK: std::cell::Cell<Option<Vec<Complex64>>> = const { std::cell::Cell::new(None) };
+    static GUESS_WORK: std::cell::Cell<Option<Vec<Guess>>> = const { std::cell::Cell::new(None) };
+    static RELEASED_ROOT_WORK: std::cell::Cell<Option<Vec<Root>>> = const { std::cell::Cell::new(None) };
+    static RELEASED_VECTOR_WORK: std::cell::Cell<Option<Vectors>> = const { std::cell::Cell::new(None) };
 }
 const NEWTON: Spare<NewtonWork> = Spare(&NEWTON_WORK);
 const CLUSTERS: Spare<ClusterWork> = Spare(&CLUSTER_WORK);
 const EIGENVALUES: Spare<Vec<Complex64>> = Spare(&EIGENVALUE_WORK);
+const GUESSES: Spare<Vec<Guess>> = Spare(&GUESS_WORK);
+const RELEASED_ROOTS: Spare<Vec<Root>> = Spare(&RELEASED_ROOT_WORK);
+const RELEASED_VECTORS: Spare<Vectors> = Spare(&RELEASED_VECTOR_WORK);
 
 /// The bookkeeping of [`solve_roots`]: the guesses with the conjugates of the complex ones
 /// (guess index, conjugate?, value), their cluster labels, the number of points of each label,
@@ -174,8 +165,8 @@ enum Derivative<'a> {
     Skip,
 }
 
-/// The buffers of [`Characteristic::refine`] and [`Characteristic::log_derivative`], reused by
-/// every root of a step and lent by the thread from one characteristic to the next (they run a
+/// The buffers of [`Characteristic::refine`], [`Characteristic::log_derivative`] and the
+/// start vectors of roots known without one, reused by every root of a step and lent by the thread from one characteristic to the next (they run a
 /// few million times per map and must not allocate per iteration).
 #[derive(Default)]
 struct NewtonWork {
@@ -185,8 +176,8 @@ struct NewtonWork {
     /// matrix (row-major, (n+1)², T written into it in place) and its right-hand side (n+1,
     /// overwritten by the step).
     newton: Vec<Complex64>,
-    /// T and dT/ds row-major for the solve of the logarithmic derivative (sized at the first
-    /// cluster: most characteristics never need them).
+    /// T and dT/ds row-major for the solve of the logarithmic derivative, T for a start
+    /// vector and for `det T` on the real axis (sized at their first use).
     rows: Vec<Complex64>,
     /// The factors of T at the last Schur step, for the chord steps after it.
     lu: ComplexLu,
@@ -633,13 +624,20 @@ impl<'a> Characteristic<'a> {
     /// from the dense computation, which gives eigenvalues only).
     fn start_vector(&self, s0: Complex64) -> Option<DVector<Complex64>> {
         let n = self.order();
-        let mut rows = vec![Complex64::new(0.0, 0.0); n * n];
-        self.eval_into(s0, &mut rows, n, Derivative::Skip);
-        let lu = DMatrix::from_row_slice(n, n, &rows).lu();
+        // T(s0) in the workspace's rows (released before the refinement borrows them).
+        let lu = {
+            let mut guard = self.work.borrow_mut();
+            let rows = &mut guard.rows;
+            rows.resize(rows.len().max(n * n), Complex64::new(0.0, 0.0));
+            self.eval_into(s0, &mut rows[..n * n], n, Derivative::Skip);
+            DMatrix::from_row_slice(n, n, &rows[..n * n]).lu()
+        };
         // A fixed, generic start (deterministic; not orthogonal to any eigenvector in practice).
         let mut v = DVector::from_fn(n, |r, _| Complex64::new(1.0 + 0.37 * r as f64, 0.1));
         for _ in 0..2 {
-            v = lu.solve(&v)?;
+            if !lu.solve_mut(&mut v) {
+                return None;
+            }
             let nv = v.norm();
             if !(nv > 0.0 && nv.is_finite()) {
                 return None;
@@ -804,9 +802,13 @@ impl NullVector {
 struct Vectors(Vec<Complex64>);
 
 impl Vectors {
-    /// Room for `roots` roots of order n with their changes.
+    /// Room for `roots` roots of order n with their changes: the buffer of a released track
+    /// ([`Track::release`]) if this thread has one.
     fn for_roots(roots: usize, n: usize) -> Self {
-        Vectors(Vec::with_capacity(2 * n * (roots + 2)))
+        let mut v = RELEASED_VECTORS.take();
+        v.0.clear();
+        v.0.reserve(2 * n * (roots + 2));
+        v
     }
 
     /// A new slot of n entries (zero), for [`Characteristic::refine_to`] to fill.
@@ -931,6 +933,19 @@ impl Track {
     /// Whether the exponents can be continued from this point.
     pub fn continuable(&self) -> bool {
         !self.roots.is_empty()
+    }
+
+    /// Gives the roots and their vectors to this thread's next continued step (their buffers,
+    /// instead of a new allocation per point): for a track that nothing continues from and
+    /// no event is located from. It is then not continuable; its stability stays. (A track
+    /// without roots has no buffer to give, and leaves this thread's spare one in place.)
+    pub(crate) fn release(&mut self) {
+        if self.roots.capacity() > 0 {
+            RELEASED_ROOTS.give_back(std::mem::take(&mut self.roots));
+        }
+        if self.vectors.0.capacity() > 0 {
+            RELEASED_VECTORS.give_back(std::mem::take(&mut self.vectors));
+        }
     }
 
     /// The point's stability moved out to the caller (a sweep point keeps it), rather than
@@ -1176,7 +1191,8 @@ fn roots_of(
         .collect();
     let mut vectors = Vectors::for_roots(guesses.len(), ch.order());
     let strip = coverage == Coverage::Strip;
-    let mut roots = solve_roots(&ch, &guesses, omega, strip, &mut vectors)?;
+    let none = Vectors::default();
+    let mut roots = solve_roots(&ch, &guesses, &none, omega, strip, &mut vectors)?;
     mark_band_edge(&mut roots, omega);
     // Every root of T must be an eigenvalue the dense computation found.
     let found = roots.iter().all(|r| {
@@ -1192,13 +1208,18 @@ fn roots_of(
 
 /// A starting point for one root: the predicted position, the previous root (tried if Newton
 /// fails from the prediction) and its null vector if known.
-struct Guess<'a> {
+///
+/// The vectors are the previous point's, in its [`Vectors`] (`known` where guesses are
+/// solved), so that a step's guesses live in this thread's spare buffer.
+#[derive(Clone, Copy)]
+struct Guess {
     s: Complex64,
     back: Complex64,
     edge: bool,
-    v: Option<&'a [Complex64]>,
-    /// The previous change of v and the ratio of the steps, for the predicted v.
-    v_step: Option<(&'a [Complex64], f64)>,
+    v: Option<NullVector>,
+    /// The ratio of the steps, for the predicted v from v's previous change (`None` without
+    /// one, or where the prediction crossed the real axis).
+    v_step: Option<f64>,
     /// Beyond the selection's reach: refined as a spectator.
     spectator: bool,
 }
@@ -1214,12 +1235,13 @@ struct Guess<'a> {
 fn solve_roots(
     ch: &Characteristic,
     guesses: &[Guess],
+    known: &Vectors,
     omega: f64,
     strip: bool,
     vectors: &mut Vectors,
 ) -> Option<Vec<Root>> {
     let mut work = CLUSTERS.take();
-    let roots = solve_roots_in(&mut work, ch, guesses, omega, strip, vectors);
+    let roots = solve_roots_in(&mut work, ch, (guesses, known), omega, strip, vectors);
     CLUSTERS.give_back(work);
     roots
 }
@@ -1228,7 +1250,7 @@ fn solve_roots(
 fn solve_roots_in(
     work: &mut ClusterWork,
     ch: &Characteristic,
-    guesses: &[Guess],
+    (guesses, known): (&[Guess], &Vectors),
     omega: f64,
     strip: bool,
     vectors: &mut Vectors,
@@ -1268,9 +1290,12 @@ fn solve_roots_in(
     // step jumped into (a pair that split into two reals, or the reverse): it is solved again
     // together with its nearest neighbour, a few times at most.
     let unused = vectors.0.len();
+    // A released track's buffer, if this thread has one.
+    let mut roots = RELEASED_ROOTS.take();
+    roots.reserve(guesses.len() + 1);
     'attempt: for _ in 0..4 {
         vectors.0.truncate(unused);
-        let mut roots = Vec::with_capacity(guesses.len() + 1);
+        roots.clear();
         done.clear();
         done.resize(pts.len(), false);
         // Most points are clusters of one: those need no search for their members.
@@ -1294,7 +1319,7 @@ fn solve_roots_in(
                 continue;
             }
             if members.len() == 1 {
-                if let Some(r) = isolated(ch, &guesses[pts[k].0], omega, strip, vectors) {
+                if let Some(r) = isolated(ch, &guesses[pts[k].0], known, omega, strip, vectors) {
                     roots.push(r);
                     continue;
                 }
@@ -1504,6 +1529,7 @@ fn aberth(ch: &Characteristic, z: &mut [Complex64], mode: Mode) -> bool {
 fn isolated(
     ch: &Characteristic,
     g: &Guess,
+    known: &Vectors,
     omega: f64,
     strip: bool,
     vectors: &mut Vectors,
@@ -1511,13 +1537,16 @@ fn isolated(
     let real = g.s.im == 0.0;
     let fresh;
     let v0 = match g.v {
-        Some(v) => v,
+        Some(v) => v.v(known),
         None => {
             fresh = ch.start_vector(g.s)?;
             fresh.as_slice()
         }
     };
-    let shift = g.v.and(g.v_step).filter(|&(_, ratio)| ratio != 0.0);
+    let shift = match (g.v, g.v_step) {
+        (Some(v), Some(ratio)) if ratio != 0.0 => v.change(known).map(|d| (d, ratio)),
+        _ => None,
+    };
     let n = ch.order();
     let (at, v) = vectors.slot(n);
     let root = ch
@@ -1557,7 +1586,7 @@ fn isolated(
     }
     let changed = match (g.v, v_step) {
         (Some(p), true) => {
-            vectors.append_change(at, p);
+            vectors.append_change(at, p.v(known));
             true
         }
         _ => false,
@@ -1620,41 +1649,40 @@ fn step_once(
         Coverage::Strip => f64::INFINITY,
     };
     let near_edge = |z: Complex64| (z.im.abs() - 0.5 * omega).abs() <= 2.0 * st.edge_tol * omega;
-    let guesses: Vec<Guess> = prev
-        .roots
-        .iter()
-        .map(|r| {
-            let mut g = match r.before {
-                Some(b) if ratio != 0.0 => r.s + (r.s - b) * ratio,
-                // No slope yet: the copy's own shift.
-                _ => r.v.map_or(r.s, |v| {
-                    let k = copy_shift(v.v(&prev.vectors));
-                    r.s + Complex64::new(0.0, k * (omega - prev.omega))
-                }),
-            };
-            let mut v_step =
-                r.v.and_then(|v| v.change(&prev.vectors))
-                    .map(|d| (d, ratio));
-            if r.s.im == 0.0 {
-                g.im = 0.0;
-            } else if g.im <= 0.0 {
-                // An extrapolation across the axis: the conjugate is the upper member.
-                g = g.conj();
-                v_step = None;
-            }
-            Guess {
-                s: g,
-                back: r.s,
-                v: r.v.map(|v| v.v(&prev.vectors)),
-                v_step,
-                spectator: r.s.im.abs() > watch && !near_edge(r.s),
-                edge: r.edge,
-            }
-        })
-        .collect();
+    // The guesses in this thread's spare buffer.
+    let mut guesses = GUESSES.take();
+    guesses.clear();
+    guesses.extend(prev.roots.iter().map(|r| {
+        let mut g = match r.before {
+            Some(b) if ratio != 0.0 => r.s + (r.s - b) * ratio,
+            // No slope yet: the copy's own shift.
+            _ => r.v.map_or(r.s, |v| {
+                let k = copy_shift(v.v(&prev.vectors));
+                r.s + Complex64::new(0.0, k * (omega - prev.omega))
+            }),
+        };
+        let mut v_step = r.v.and_then(|v| v.change(&prev.vectors)).map(|_| ratio);
+        if r.s.im == 0.0 {
+            g.im = 0.0;
+        } else if g.im <= 0.0 {
+            // An extrapolation across the axis: the conjugate is the upper member.
+            g = g.conj();
+            v_step = None;
+        }
+        Guess {
+            s: g,
+            back: r.s,
+            v: r.v,
+            v_step,
+            spectator: r.s.im.abs() > watch && !near_edge(r.s),
+            edge: r.edge,
+        }
+    }));
     let mut vectors = Vectors::for_roots(guesses.len(), ch.order());
     let strip = prev.coverage == Coverage::Strip;
-    let mut roots = solve_roots(&ch, &guesses, omega, strip, &mut vectors)?;
+    let roots = solve_roots(&ch, &guesses, &prev.vectors, omega, strip, &mut vectors);
+    GUESSES.give_back(guesses);
+    let mut roots = roots?;
     if strip {
         add_mirrors(&ch, &mut roots, &mut vectors, omega, st)?;
         let limit = drop_above(omega, st);
