@@ -537,11 +537,14 @@ fn finish_branch(
     }
     let continued = runs.iter().map(|r| r.continued).sum();
     let mut base: Vec<SweepPoint> = Vec::with_capacity(pts.len());
-    let mut tracks = Vec::with_capacity(pts.len());
+    // The tracks stay in their runs (point i is point i mod k of run i / k): only a few are
+    // read, where an event is located.
+    let mut tracks = Vec::with_capacity(runs.len());
     for r in runs {
         base.extend(r.points);
-        tracks.extend(r.tracks);
+        tracks.push(r.tracks);
     }
+    let track = |i: usize| &tracks[i / k][i % k];
     // The runs cover the branch point by point, in order (each analysis has its point).
     assert_eq!(
         base.len(),
@@ -557,7 +560,7 @@ fn finish_branch(
     // Segments located while the branch was traced are done; the others (all, when the
     // branch was traced first) remain.
     let b = sys.model().b;
-    let seg = |s: &mut Hbm, k: usize| events_between(s, &base[k], &base[k + 1], &tracks[k], cfg);
+    let seg = |s: &mut Hbm, i: usize| events_between(s, &base[i], &base[i + 1], track(i), cfg);
     let between: Vec<usize> = (0..located.len())
         .filter(|&k| located[k].is_none())
         .filter(|&k| !events_to_locate(&base[k], &base[k + 1], b).is_empty())
@@ -566,15 +569,26 @@ fn finish_branch(
     for (&k, f) in between.iter().zip(found) {
         located[k] = Some(f);
     }
-    let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
-    let mut unlocated = 0;
-    for (k, a) in base.into_iter().enumerate() {
-        points.push(a);
-        if let Some(Some((found, missed))) = located.get(k) {
-            points.extend(found.iter().cloned());
-            unlocated += missed;
+    // The located events after their segments' first points (without any, the points as
+    // they are).
+    let unlocated = located
+        .iter()
+        .flatten()
+        .map(|(_, missed)| missed)
+        .sum::<usize>();
+    let points = if located.iter().flatten().all(|(found, _)| found.is_empty()) {
+        base
+    } else {
+        let mut points: Vec<SweepPoint> = Vec::with_capacity(base.len() + 16);
+        let mut segments = located.into_iter();
+        for a in base {
+            points.push(a);
+            if let Some(Some((found, _))) = segments.next() {
+                points.extend(found);
+            }
         }
-    }
+        points
+    };
     let mut r = summarise(
         points,
         &branch,
