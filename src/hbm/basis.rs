@@ -68,6 +68,82 @@ pub fn evaluate_derivative(v: &[f64], theta: f64) -> f64 {
     s
 }
 
+/// Series evaluated at every point of the uniform grid θ_i = 2πi/n (i < n) at once: the same
+/// numbers as [`evaluate`] and [`evaluate_derivative`] at each θ_i (the same products summed in
+/// the same order), with each sin hθ_i and cos hθ_i computed once for every series evaluated on
+/// the grid instead of once per series and point (a period's samples of a solution, docs/model.md
+/// §3).
+#[derive(Clone, Debug, Default)]
+pub struct UniformGrid {
+    n: usize,
+    /// Row h − 1 holds (sin hθ_i, cos hθ_i) for i < n; rows are added as series need them.
+    trig: Vec<(f64, f64)>,
+}
+
+impl UniformGrid {
+    /// The grid of `n` points over one period.
+    pub fn new(n: usize) -> Self {
+        UniformGrid {
+            n,
+            trig: Vec::new(),
+        }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the grid has no points.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// θ_i.
+    pub fn theta(&self, i: usize) -> f64 {
+        2.0 * std::f64::consts::PI * i as f64 / self.n as f64
+    }
+
+    /// The rows of harmonics 1..=h, computed where missing.
+    fn rows(&mut self, h: usize) -> &[(f64, f64)] {
+        for k in self.trig.len() / self.n.max(1) + 1..=h {
+            for i in 0..self.n {
+                let theta = self.theta(i);
+                self.trig.push((k as f64 * theta).sin_cos());
+            }
+        }
+        &self.trig[..h * self.n]
+    }
+
+    /// `q(θ_i)` of the series `v` into `out[i]`, i < n.
+    pub fn values(&mut self, v: &[f64], out: &mut [f64]) {
+        let (n, h) = (self.n, harmonics_of(v.len()));
+        let trig = self.rows(h);
+        let out = &mut out[..n];
+        out.fill(v[0]);
+        for k in 1..=h {
+            let (c, s) = (v[2 * k - 1], v[2 * k]);
+            for (o, &(sn, cs)) in out.iter_mut().zip(&trig[(k - 1) * n..k * n]) {
+                *o += c * cs + s * sn;
+            }
+        }
+    }
+
+    /// `dq/dθ(θ_i)` of the series `v` into `out[i]`, i < n.
+    pub fn derivatives(&mut self, v: &[f64], out: &mut [f64]) {
+        let (n, h) = (self.n, harmonics_of(v.len()));
+        let trig = self.rows(h);
+        let out = &mut out[..n];
+        out.fill(0.0);
+        for k in 1..=h {
+            let (kf, c, s) = (k as f64, v[2 * k - 1], v[2 * k]);
+            for (o, &(sn, cs)) in out.iter_mut().zip(&trig[(k - 1) * n..k * n]) {
+                *o += kf * (-c * sn + s * cs);
+            }
+        }
+    }
+}
+
 /// Amplitude `sqrt(c_h² + s_h²)` of harmonic h ≥ 1.
 #[inline]
 pub fn amplitude(v: &[f64], h: usize) -> f64 {
@@ -172,6 +248,47 @@ mod tests {
                 y[i],
                 proj[i]
             );
+        }
+    }
+
+    /// The grid's values and derivatives are the pointwise ones to the bit (the outputs that
+    /// use them are unchanged), whatever the order in which series of different lengths extend
+    /// its rows; and both agree with the complex form Re Σ Q_h·e^{ihθ} (an independent sum).
+    #[test]
+    fn uniform_grid_gives_the_pointwise_series_to_the_bit() {
+        let series = |h: usize, seed: f64| -> Vec<f64> {
+            (0..len(h))
+                .map(|j| (seed * (j as f64 + 1.0)).sin() / (1.0 + j as f64))
+                .collect()
+        };
+        for n in [7, 512] {
+            let mut grid = UniformGrid::new(n);
+            let (mut val, mut der) = (vec![0.0; n], vec![0.0; n]);
+            for (h, seed) in [(3, 0.7), (12, 1.3), (0, 2.1), (1, 0.2), (12, 3.3), (5, 1.9)] {
+                let v = series(h, seed);
+                grid.values(&v, &mut val);
+                grid.derivatives(&v, &mut der);
+                for i in 0..n {
+                    let t = grid.theta(i);
+                    assert_eq!(
+                        val[i].to_bits(),
+                        evaluate(&v, t).to_bits(),
+                        "n {n} h {h} i {i}"
+                    );
+                    assert_eq!(
+                        der[i].to_bits(),
+                        evaluate_derivative(&v, t).to_bits(),
+                        "n {n} h {h} i {i}"
+                    );
+                    let e = |k: usize| Complex64::from_polar(1.0, k as f64 * t);
+                    let z: Complex64 = (1..=h).map(|k| complex(&v, k) * e(k)).sum();
+                    let dz: Complex64 = (1..=h)
+                        .map(|k| complex(&v, k) * e(k) * Complex64::new(0.0, k as f64))
+                        .sum();
+                    assert!((val[i] - (v[0] + z.re)).abs() < 1e-13, "n {n} h {h} i {i}");
+                    assert!((der[i] - dz.re).abs() < 1e-12, "n {n} h {h} i {i}");
+                }
+            }
         }
     }
 

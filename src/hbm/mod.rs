@@ -99,24 +99,39 @@ impl Form {
     }
 }
 
+/// Samples per period of [`mesh_force_range`].
+pub const FORCE_SAMPLES: usize = 512;
+
+thread_local! {
+    /// The grid of [`mesh_force_range`] (its sines and cosines computed once per thread, not
+    /// per solution: they were most of a sweep command's time, one call per branch point) and
+    /// the samples of λ, λ' and kh.
+    static FORCE_GRID: std::cell::RefCell<(basis::UniformGrid, Vec<f64>)> =
+        std::cell::RefCell::new((basis::UniformGrid::new(FORCE_SAMPLES), Vec::new()));
+}
+
 /// The extremes of the non-dimensional mesh force p(τ) = kh(τ)·f(λ; b) + 2ξh·λ' over a period of
-/// the solution with λ harmonics `lam` at Ω (docs/model.md §2), from the series on 512 samples.
-/// The dynamic factor of a solution is `p_max / fpm`; in newtons the force is `k_m·b_c·p`
-/// (docs/model.md §11).
+/// the solution with λ harmonics `lam` at Ω (docs/model.md §2), from the series on
+/// [`FORCE_SAMPLES`] samples. The dynamic factor of a solution is `p_max / fpm`; in newtons the
+/// force is `k_m·b_c·p` (docs/model.md §11).
 pub fn mesh_force_range(model: &Model, lam: &[f64], omega: f64) -> (f64, f64) {
-    const N: usize = 512;
     let kh = model.kh_coefficients();
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for i in 0..N {
-        let theta = 2.0 * std::f64::consts::PI * i as f64 / N as f64;
-        let l = basis::evaluate(lam, theta);
-        let dl = omega * basis::evaluate_derivative(lam, theta);
-        let p = basis::evaluate(&kh, theta) * crate::model::backlash(l, model.b)
-            + 2.0 * model.xi_h * dl;
-        lo = lo.min(p);
-        hi = hi.max(p);
-    }
-    (lo, hi)
+    FORCE_GRID.with_borrow_mut(|(grid, buf)| {
+        let n = grid.len();
+        buf.resize(3 * n, 0.0);
+        let (l, rest) = buf.split_at_mut(n);
+        let (dl, k) = rest.split_at_mut(n);
+        grid.values(lam, l);
+        grid.derivatives(lam, dl);
+        grid.values(&kh, k);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for ((&l, &dl), &k) in l.iter().zip(dl.iter()).zip(k.iter()) {
+            let p = k * crate::model::backlash(l, model.b) + 2.0 * model.xi_h * (omega * dl);
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        (lo, hi)
+    })
 }
 
 /// A mesh force of either form, chosen at run time.
@@ -551,5 +566,56 @@ impl Residual for FullHbm {
     fn eval(&mut self, y: &[f64], r: &mut [f64], jac: Option<&mut DMatrix<f64>>) {
         let m = self.len();
         self.residual(&y[..m], y[m], r, jac);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mesh force's extremes as the pointwise series give them (the formula restated
+    /// sample by sample), to the bit, for a first-order and a 9-harmonic solution with
+    /// contact loss and a stiffness harmonic; and in permanent contact with a constant λ the analytic extremes
+    /// (1 ± α)(λ0 − b) of kh·(λ0 − b), reached at θ = 0 and π, grid points.
+    #[test]
+    fn mesh_force_range_is_the_sampled_formula() {
+        let mut m = Model {
+            stiffness_harmonics: vec![crate::model::Harmonic {
+                amplitude: 0.05,
+                phase_deg: 30.0,
+            }],
+            ..Model::default()
+        };
+        let pointwise = |m: &Model, lam: &[f64], omega: f64| {
+            let kh = m.kh_coefficients();
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for i in 0..FORCE_SAMPLES {
+                let t = 2.0 * std::f64::consts::PI * i as f64 / FORCE_SAMPLES as f64;
+                let l = basis::evaluate(lam, t);
+                let dl = omega * basis::evaluate_derivative(lam, t);
+                let p =
+                    basis::evaluate(&kh, t) * crate::model::backlash(l, m.b) + 2.0 * m.xi_h * dl;
+                (lo, hi) = (lo.min(p), hi.max(p));
+            }
+            (lo, hi)
+        };
+        let df = [1.1, 0.9, -0.4];
+        let h9: Vec<f64> = (0..basis::len(9))
+            .map(|j| if j == 0 { 1.2 } else { 0.8 / (j * j) as f64 })
+            .collect();
+        for (lam, omega) in [(&df[..], 0.6), (&h9[..], 1.2), (&df[..], 1.7)] {
+            let (a, b) = (mesh_force_range(&m, lam, omega), pointwise(&m, lam, omega));
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits())
+            );
+            assert!(a.0 < a.1 && a.1 > 0.0, "{a:?}");
+        }
+        m.stiffness_harmonics.clear();
+        m.stiffness_phase_deg = 0.0;
+        let (lo, hi) = mesh_force_range(&m, &[m.b + 0.5], 1.0);
+        let d = 0.5;
+        assert!((hi - (1.0 + m.alpha) * d).abs() < 1e-15, "{hi}");
+        assert!((lo - (1.0 - m.alpha) * d).abs() < 1e-15, "{lo}");
     }
 }
