@@ -365,3 +365,40 @@ fn equal_seeds_give_equal_results_on_any_number_of_threads() {
     assert_eq!(a.search_sweeps, b.search_sweeps);
     assert_eq!(a.recommended, b.recommended);
 }
+
+/// A design asked for by several threads at once (particles clamped to the same corner of the
+/// box arrive together) is counted once, whichever thread's evaluation enters the cache: the
+/// report's count of search sweeps does not depend on the threads' timing. Without the rule
+/// the four threads below, released together, each count their sweep.
+#[test]
+fn a_design_evaluated_by_several_threads_at_once_is_counted_once() {
+    let p = quick(&[]);
+    let band = p.operating.unwrap();
+    let d = p.design.clone().unwrap();
+    let ev = Evaluator::new(&p.model, &p.sweep, band, &d);
+    let x = [0.5, 0.6];
+    let start = std::sync::Barrier::new(4);
+    let all: Vec<f64> = std::thread::scope(|s| {
+        let threads: Vec<_> = (0..4)
+            .map(|_| {
+                s.spawn(|| {
+                    start.wait();
+                    ev.eval(&x).objective
+                })
+            })
+            .collect();
+        threads.into_iter().map(|t| t.join().unwrap()).collect()
+    });
+    // One scenario (no tolerances): one sweep per design.
+    assert_eq!(ev.sweeps(), 1);
+    assert!(
+        all.iter()
+            .all(|o| o.to_bits() == all[0].to_bits() && o.is_finite()),
+        "{all:?}"
+    );
+    ev.eval(&x);
+    assert_eq!(ev.sweeps(), 1, "recalled from the cache");
+    ev.eval(&[0.4, 0.6]);
+    assert_eq!(ev.sweeps(), 2);
+    assert_eq!(ev.ranked().len(), 2);
+}

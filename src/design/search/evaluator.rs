@@ -97,9 +97,7 @@ impl<'a> Evaluator<'a> {
                 }
             }
         }
-        if let Ok(mut n) = self.sweeps.lock() {
-            *n += judged.len() + error.is_some() as usize;
-        }
+        let ran = judged.len() + error.is_some() as usize;
         let e = match (error, Metrics::worst(&judged)) {
             (None, Some(worst)) => {
                 let nominal = self.judge.of(judged[0].clone());
@@ -122,13 +120,24 @@ impl<'a> Evaluator<'a> {
                 error,
             },
         };
+        // Counted by the evaluation that enters the cache first: two threads may evaluate the
+        // same design at once (particles clamped to the same corner of the box), and the count
+        // must not depend on their timing. (Blocking the second thread until the first is done
+        // could deadlock: a thread waiting inside a sweep's parallel work may pick up the other
+        // particle's evaluation of the same design.)
         if let Ok(mut c) = self.cache.lock() {
-            c.insert(key, e.clone());
+            if let std::collections::hash_map::Entry::Vacant(v) = c.entry(key) {
+                v.insert(e.clone());
+                if let Ok(mut n) = self.sweeps.lock() {
+                    *n += ran;
+                }
+            }
         }
         e
     }
 
-    /// Number of sweeps run by the search.
+    /// Number of sweeps of the distinct designs the search evaluated (an evaluation repeated
+    /// at the same time by another thread, with the same result, is not counted again).
     pub fn sweeps(&self) -> usize {
         self.sweeps.lock().map(|n| *n).unwrap_or(0)
     }
