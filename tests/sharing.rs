@@ -153,8 +153,8 @@ fn map_both_ways(mut cfg: MapConfig, p: &Problem) -> (DomainMap, DomainMap) {
 /// full: the same label at every grid point, the same boundaries (kind, states; Ω to 1e-8 but
 /// for 1 % of them, which lie in clusters of stability changes closer together than the
 /// row's steps: which one of a cluster bounds the region depends on the bracket, and the
-/// row traced in full moves them as much when its first step changes by 1e-8 — README,
-/// issue 16's seventh step).
+/// row traced in full moves them as much when its first step changes by 1e-8 —
+/// docs/performance-log.md, issue 16's seventh step).
 #[test]
 fn a_b_plane_with_shared_rows_equals_the_plane_traced_row_by_row() {
     // (grid, form, least fraction of rows sharing the whole branch)
