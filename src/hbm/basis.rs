@@ -70,9 +70,9 @@ pub fn evaluate_derivative(v: &[f64], theta: f64) -> f64 {
 
 /// Series evaluated at every point of the uniform grid θ_i = 2πi/n (i < n) at once: the same
 /// numbers as [`evaluate`] and [`evaluate_derivative`] at each θ_i (the same products summed in
-/// the same order), with each sin hθ_i and cos hθ_i computed once for every series evaluated on
-/// the grid instead of once per series and point (a period's samples of a solution, docs/model.md
-/// §3).
+/// the same order), with each sin hθ_i and cos hθ_i computed once and shared by every series
+/// evaluated on the grid, instead of once per series and point (a period's samples of a
+/// solution, docs/model.md §3).
 #[derive(Clone, Debug, Default)]
 pub struct UniformGrid {
     n: usize,
@@ -115,8 +115,9 @@ impl UniformGrid {
         &self.trig[..h * self.n]
     }
 
-    /// `q(θ_i)` of the series `v` into `out[i]`, i < n.
+    /// `q(θ_i)` of the series `v` (at least its mean) into `out[i]`, i < n.
     pub fn values(&mut self, v: &[f64], out: &mut [f64]) {
+        assert!(!v.is_empty(), "a series holds at least its mean");
         let (n, h) = (self.n, harmonics_of(v.len()));
         let trig = self.rows(h);
         let out = &mut out[..n];
@@ -129,8 +130,9 @@ impl UniformGrid {
         }
     }
 
-    /// `dq/dθ(θ_i)` of the series `v` into `out[i]`, i < n.
+    /// `dq/dθ(θ_i)` of the series `v` (at least its mean) into `out[i]`, i < n.
     pub fn derivatives(&mut self, v: &[f64], out: &mut [f64]) {
+        assert!(!v.is_empty(), "a series holds at least its mean");
         let (n, h) = (self.n, harmonics_of(v.len()));
         let trig = self.rows(h);
         let out = &mut out[..n];
@@ -252,8 +254,8 @@ mod tests {
     }
 
     /// The grid's values and derivatives are the pointwise ones to the bit (the outputs that
-    /// use them are unchanged), whatever the order in which series of different lengths extend
-    /// its rows; and both agree with the complex form Re Σ Q_h·e^{ihθ} (an independent sum).
+    /// use them are unchanged), with series of different lengths extending its rows in a mixed
+    /// order (longer, shorter, longer again); and both agree with the complex form Re Σ Q_h·e^{ihθ} (an independent sum).
     #[test]
     fn uniform_grid_gives_the_pointwise_series_to_the_bit() {
         let series = |h: usize, seed: f64| -> Vec<f64> {
@@ -290,6 +292,13 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// An empty series is refused, not read as 2⁶³ harmonics.
+    #[test]
+    #[should_panic(expected = "at least its mean")]
+    fn uniform_grid_refuses_an_empty_series() {
+        UniformGrid::new(8).values(&[], &mut [0.0; 8]);
     }
 
     #[test]

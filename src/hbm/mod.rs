@@ -105,7 +105,7 @@ pub const FORCE_SAMPLES: usize = 512;
 thread_local! {
     /// The grid of [`mesh_force_range`] (its sines and cosines computed once per thread, not
     /// per solution: they were most of a sweep command's time, one call per branch point) and
-    /// the samples of λ, λ' and kh.
+    /// the samples of λ, dλ/dθ and kh.
     static FORCE_GRID: std::cell::RefCell<(basis::UniformGrid, Vec<f64>)> =
         std::cell::RefCell::new((basis::UniformGrid::new(FORCE_SAMPLES), Vec::new()));
 }

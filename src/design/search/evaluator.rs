@@ -125,12 +125,16 @@ impl<'a> Evaluator<'a> {
         // must not depend on their timing. (Blocking the second thread until the first is done
         // could deadlock: a thread waiting inside a sweep's parallel work may pick up the other
         // particle's evaluation of the same design.)
+        // Every caller gets the evaluation in the cache (the same values either way).
         if let Ok(mut c) = self.cache.lock() {
-            if let std::collections::hash_map::Entry::Vacant(v) = c.entry(key) {
-                v.insert(e.clone());
-                if let Ok(mut n) = self.sweeps.lock() {
-                    *n += ran;
+            match c.entry(key) {
+                std::collections::hash_map::Entry::Vacant(v) => {
+                    v.insert(e.clone());
+                    if let Ok(mut n) = self.sweeps.lock() {
+                        *n += ran;
+                    }
                 }
+                std::collections::hash_map::Entry::Occupied(o) => return o.get().clone(),
             }
         }
         e
