@@ -255,7 +255,8 @@ mod tests {
 
     /// The grid's values and derivatives are the pointwise ones to the bit (the outputs that
     /// use them are unchanged), with series of different lengths extending its rows in a mixed
-    /// order (longer, shorter, longer again); and both agree with the complex form Re Σ Q_h·e^{ihθ} (an independent sum).
+    /// order (longer, shorter, longer again); and both agree with the complex form
+    /// Re Σ Q_h·e^{ihθ} (an independent sum).
     #[test]
     fn uniform_grid_gives_the_pointwise_series_to_the_bit() {
         let series = |h: usize, seed: f64| -> Vec<f64> {

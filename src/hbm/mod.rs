@@ -575,8 +575,8 @@ mod tests {
 
     /// The mesh force's extremes as the pointwise series give them (the formula restated
     /// sample by sample), to the bit, for a first-order and a 9-harmonic solution with
-    /// contact loss and a stiffness harmonic; and in permanent contact with a constant λ the analytic extremes
-    /// (1 ± α)(λ0 − b) of kh·(λ0 − b), reached at θ = 0 and π, grid points.
+    /// contact loss and a stiffness harmonic; and in permanent contact with a constant λ the
+    /// analytic extremes (1 ± α)(λ0 − b) of kh·(λ0 − b), reached at θ = 0 and π, grid points.
     #[test]
     fn mesh_force_range_is_the_sampled_formula() {
         let mut m = Model {

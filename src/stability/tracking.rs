@@ -166,8 +166,9 @@ enum Derivative<'a> {
 }
 
 /// The buffers of [`Characteristic::refine`], [`Characteristic::log_derivative`] and the
-/// start vectors of roots known without one, reused by every root of a step and lent by the thread from one characteristic to the next (they run a
-/// few million times per map and must not allocate per iteration).
+/// start vectors of roots known without one, reused by every root of a step and lent by the
+/// thread from one characteristic to the next (they run a few million times per map and must
+/// not allocate per iteration).
 #[derive(Default)]
 struct NewtonWork {
     /// The order the buffers are sized for.

@@ -124,8 +124,8 @@ impl<'a> Evaluator<'a> {
         // same design at once (particles clamped to the same corner of the box), and the count
         // must not depend on their timing. (Blocking the second thread until the first is done
         // could deadlock: a thread waiting inside a sweep's parallel work may pick up the other
-        // particle's evaluation of the same design.)
-        // Every caller gets the evaluation in the cache (the same values either way).
+        // particle's evaluation of the same design.) Every caller gets the evaluation in the
+        // cache (the same values either way).
         if let Ok(mut c) = self.cache.lock() {
             match c.entry(key) {
                 std::collections::hash_map::Entry::Vacant(v) => {
