@@ -65,6 +65,61 @@ pub fn compact_numbers(text: &str) -> String {
     out
 }
 
+/// A serde message about a problem file for its reader: long numbers compacted
+/// ([`compact_numbers`]) and Rust's type names after "expected" in words (`f64` → "a number",
+/// `i64`, `usize`, … → "a whole number"), which a gear engineer need not know.
+pub fn serde_message(text: &str) -> String {
+    const WORDS: [(&str, &str); 10] = [
+        ("f64", "a number"),
+        ("f32", "a number"),
+        ("i64", "a whole number"),
+        ("i32", "a whole number"),
+        ("u64", "a whole number"),
+        ("u32", "a whole number"),
+        ("u16", "a whole number"),
+        ("u8", "a whole number"),
+        ("usize", "a whole number >= 0"),
+        ("isize", "a whole number"),
+    ];
+    let mut out = compact_numbers(text);
+    for (rust, words) in WORDS {
+        let from = format!("expected {rust}");
+        let mut at = 0;
+        while let Some(i) = out[at..].find(&from).map(|i| i + at) {
+            let end = i + from.len();
+            // A whole word only: "expected u8" is not the start of "expected u80".
+            if out[end..].starts_with(|c: char| c.is_alphanumeric() || c == '_') {
+                at = end;
+                continue;
+            }
+            out.replace_range(i..end, &format!("expected {words}"));
+            at = i + "expected ".len() + words.len();
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+#[test]
+fn serde_messages_name_types_in_words() {
+    assert_eq!(
+        serde_message("invalid type: string \"heavy\", expected f64"),
+        "invalid type: string \"heavy\", expected a number"
+    );
+    assert_eq!(
+        serde_message("invalid type: floating point `15.5`, expected i64 in `z1`"),
+        "invalid type: floating point `15.5`, expected a whole number in `z1`"
+    );
+    let long = format!("floating point `{}`, expected usize", 1e308);
+    assert_eq!(
+        serde_message(&long),
+        "floating point `1e308`, expected a whole number >= 0"
+    );
+    // Other words after "expected" are left alone.
+    let other = "expected a boolean, expected f64x, expected u80";
+    assert_eq!(serde_message(other), other);
+}
+
 #[cfg(test)]
 #[test]
 fn long_numbers_are_compacted_and_short_ones_kept() {

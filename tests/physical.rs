@@ -65,8 +65,48 @@ fn the_converted_problem_is_the_same_problem() {
     close(s.rpm_of(bp.omega_lo), 4500.0, "rpm_lo");
     close(s.rpm_of(bp.omega_hi), 9000.0, "rpm_hi");
     // The backlash bounds are the µm bounds.
-    close(s.backlash_um_of_b(dp.variables[0].lower), 50.0, "50 µm");
+    close(s.backlash_um_of_b(dp.variables[0].lower), 76.2, "76.2 µm");
     close(s.backlash_um_of_b(dp.variables[0].upper), 200.0, "200 µm");
+}
+
+/// A design range reaching below `gear.backlash_min_um` (76.2 µm in the file) is refused,
+/// naming the key, the bound and the minimum, whether given in µm or as the model's b; the
+/// minimum itself is allowed, and without the minimum the same range loads.
+#[test]
+fn a_design_range_below_the_minimum_backlash_is_refused() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    let load = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        load_problem(&path, &sets)
+    };
+    let err = load(&["design.variables.backlash_um=[50.0, 200.0]"])
+        .expect_err("50 µm is below the minimum")
+        .to_string();
+    for part in [
+        "design.variables.backlash_um",
+        "50",
+        "gear.backlash_min_um = 76.2 µm",
+        "below the stated minimum backlash",
+    ] {
+        assert!(err.contains(part), "`{part}` missing from: {err}");
+    }
+    // b = 0.5 is 50 µm here (b_c is the nominal half-width: 100 µm per unit of b).
+    let err = load(&["design.variables={b=[0.5, 2.0]}"])
+        .expect_err("b = 0.5 is below the minimum")
+        .to_string();
+    for part in ["design.variables.b", "0.5", "0.76200", "76.2 µm"] {
+        assert!(err.contains(part), "`{part}` missing from: {err}");
+    }
+    assert!(load(&["design.variables={b=[0.762, 2.0]}"]).is_ok());
+    assert!(load(&["design.variables.backlash_um=[76.2, 150.0]"]).is_ok());
+    let p = load(&[
+        "gear.backlash_min_um=40.0",
+        "design.variables.backlash_um=[50.0, 200.0]",
+    ])
+    .expect("above a lower minimum");
+    let s = &p.physical.as_ref().unwrap().conversion.scales;
+    let d = p.design.as_ref().unwrap();
+    close(s.backlash_um_of_b(d.variables[0].lower), 50.0, "50 µm");
 }
 
 #[test]

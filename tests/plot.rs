@@ -513,6 +513,29 @@ fn map_colours_are_fixed_and_distinct() {
     let mut rev = labels.clone();
     rev.reverse();
     assert_eq!(map_colours(&rev), c);
+    // A label keeps its colour whatever other labels share the picture (a map and a chart
+    // of one report): each label alone, and with the others in two different subsets.
+    let colour = |set: &[&str], label: &str| {
+        map_colours(set)
+            .into_iter()
+            .find(|(l, _)| l == label)
+            .map(|(_, c)| c)
+    };
+    for label in [
+        "1/1",
+        "2/0-1",
+        "1/2",
+        "2/1-2",
+        "1/F",
+        "1/0, margin",
+        "3/0-1-2",
+        "4/1",
+    ] {
+        let alone = colour(&[label], label);
+        assert_eq!(colour(&[label, "2/0-2", "0/-"], label), alone, "{label}");
+        assert_eq!(colour(&["2/1", label, "1/0"], label), alone, "{label}");
+    }
+    assert_ne!(colour(&["1/1"], "1/1"), colour(&["2/0-1"], "2/0-1"));
     // Many labels still get distinct colours.
     let many: Vec<String> = (0..40).map(|k| format!("{k}/x")).collect();
     let c = map_colours(&many);

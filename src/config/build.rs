@@ -396,6 +396,13 @@ fn variable(
     let (param, lower, upper) = match (name, physical) {
         ("backlash_um", Some(p)) => {
             let s = &p.conversion.scales;
+            if let Some(jmin) = p.conversion.backlash_min_um.filter(|&j| lo < j) {
+                let allowed = format!(
+                    "a lower bound >= gear.backlash_min_um = {} µm",
+                    crate::check::shown(jmin)
+                );
+                return Err(below_minimum_backlash(&key, lo, allowed));
+            }
             (Param::B, s.b_of_backlash_um(lo), s.b_of_backlash_um(hi))
         }
         ("torque_nm", Some(p)) => {
@@ -417,6 +424,20 @@ fn variable(
                 ),
                 reason: format!("unknown parameter `{name}`"),
             })?;
+            if let Some(p) = physical.filter(|_| param == Param::B) {
+                let s = &p.conversion.scales;
+                let min = p.conversion.backlash_min_um;
+                // b of the minimum carries the conversion's rounding: a bound equal to it to
+                // 1e-9 is the minimum itself.
+                if let Some(jmin) = min.filter(|&j| lo < s.b_of_backlash_um(j) * (1.0 - 1e-9)) {
+                    let allowed = format!(
+                        "a lower bound >= {:.5} (b of gear.backlash_min_um = {} µm)",
+                        s.b_of_backlash_um(jmin),
+                        crate::check::shown(jmin)
+                    );
+                    return Err(below_minimum_backlash(&key, lo, allowed));
+                }
+            }
             (param, lo, hi)
         }
     };
@@ -425,6 +446,17 @@ fn variable(
         lower,
         upper,
     })
+}
+
+/// A design range of the backlash whose lower bound `lo` lies below `gear.backlash_min_um`:
+/// the design would offer backlash the pair does not allow.
+fn below_minimum_backlash(key: &str, lo: f64, allowed: String) -> RangeError {
+    RangeError {
+        key: key.to_string(),
+        value: lo,
+        allowed,
+        reason: "the design range reaches below the stated minimum backlash".into(),
+    }
 }
 
 /// `[design.tolerances]`: `<param> = δ` (±) or `[lo, hi]`, `load_cases = [fpm, …]`; for a

@@ -237,7 +237,7 @@ pub fn parse_problem(
     // serde writes a float such as 1e308 out in full: messages show it as typed.
     let parse_err = |message: String| ProblemError::Parse {
         file: file.to_string(),
-        message: crate::check::compact_numbers(&message),
+        message: crate::check::serde_message(&message),
     };
     let mut doc: toml::Table = src
         .parse()
@@ -256,7 +256,7 @@ pub fn parse_problem(
                     .try_into()
                     .map_err(|e: toml::de::Error| ProblemError::Override {
                         origin: o.origin.clone(),
-                        message: crate::check::compact_numbers(e.message()),
+                        message: crate::check::serde_message(e.message()),
                     })?;
         }
         doc.try_into()

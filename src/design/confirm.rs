@@ -331,8 +331,8 @@ impl Checker<'_> {
             None => return Some(out),
             Some(Constraint::FoldMarginMin) => {
                 out.outcome = EndOutcome::HarmonicBalanceOnly(format!(
-                    "a fold {:.4} from the band (fold_margin_min); time integration cannot \
-                     locate a fold",
+                    "a fold {:.6} from the band, below fold_margin_min; time integration \
+                     cannot locate a fold",
                     j.metrics.fold_margin
                 ));
                 return Some(out);

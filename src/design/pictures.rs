@@ -133,8 +133,26 @@ fn chart(
 ) -> (Chart, usize) {
     let judge = Judge::new(sweep_cfg, *band, d);
     let form = d.deciding_form();
-    // Around the design load (±50 %), inside the load's bounds when it is a variable.
-    let around = (0.5 * model.fpm, 1.5 * model.fpm);
+    let db = d.tolerances.b;
+    let load_scatter = d
+        .tolerances
+        .scatter
+        .iter()
+        .find(|(p, _)| *p == Param::Fpm)
+        .map(|(_, s): &(Param, Spread)| {
+            let e = s.extremes(model.fpm);
+            (
+                e.iter().copied().fold(model.fpm, f64::min),
+                e.iter().copied().fold(model.fpm, f64::max),
+            )
+        })
+        .unwrap_or((model.fpm, model.fpm));
+    // Around the design load (±50 %) and over every load scenario with a tenth of a margin
+    // (the tolerance box must fit), inside the load's bounds when it is a variable.
+    let around = (
+        (0.5 * model.fpm).min(0.9 * load_scatter.0),
+        (1.5 * model.fpm).max(1.1 * load_scatter.1),
+    );
     let load_range = d
         .variables
         .iter()
@@ -166,20 +184,6 @@ fn chart(
             }
         })
         .collect();
-    let db = d.tolerances.b;
-    let load_scatter = d
-        .tolerances
-        .scatter
-        .iter()
-        .find(|(p, _)| *p == Param::Fpm)
-        .map(|(_, s): &(Param, Spread)| {
-            let e = s.extremes(model.fpm);
-            (
-                e.iter().copied().fold(model.fpm, f64::min),
-                e.iter().copied().fold(model.fpm, f64::max),
-            )
-        })
-        .unwrap_or((model.fpm, model.fpm));
     let b = decision
         .and_then(|dec| dec.recommendation.as_ref())
         .map(|r| r.b)

@@ -145,14 +145,14 @@ pub fn binding(ranges: &SafeRanges) -> Binding {
         let list = e
             .constraints
             .iter()
-            .map(|(c, n)| format!("{} at {n} of the b checked", c.name()))
+            .map(|(c, n)| format!("{} violated at {n} of the b checked", c.name()))
             .collect::<Vec<_>>()
             .join(", ");
         return Binding {
             scenario: Some(e.scenario_name.clone()),
             constraints: e.constraints.iter().map(|(c, _)| *c).collect(),
             explanation: format!(
-                "no backlash in [{}, {}] is safe in scenario {}: {}{}",
+                "no backlash in [{:.5}, {:.5}] is safe in scenario {}: {}{}",
                 ranges.range.0,
                 ranges.range.1,
                 e.scenario_name,
@@ -174,8 +174,8 @@ pub fn binding(ranges: &SafeRanges) -> Binding {
         scenario: None,
         constraints: Vec::new(),
         explanation: format!(
-            "the backlash tolerance ±{} does not fit: the widest interval safe in every \
-             scenario is {widest:.5} wide, less than 2 × {}",
+            "the backlash tolerance ±{:.5} does not fit: the widest interval safe in every \
+             scenario is {widest:.5} wide, less than 2 × {:.5}",
             ranges.b_tolerance, ranges.b_tolerance
         ),
     }

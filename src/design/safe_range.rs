@@ -34,10 +34,11 @@ impl End {
         matches!(self, End::DesignBound { .. })
     }
 
-    /// "design bound b = 0.1" / "fold_margin_min (…) in scenario nominal at b = 0.25".
+    /// "design bound b = 0.10000" / "fold_margin_min (…) in scenario nominal at b = 0.25000":
+    /// text for people, b to five decimals (a bound converted from µm is not exactly 0.1).
     pub fn describe(&self) -> String {
         match self {
-            End::DesignBound { b } => format!("design bound b = {b}"),
+            End::DesignBound { b } => format!("design bound b = {b:.5}"),
             End::Unsafe {
                 scenario_name,
                 b_outside,

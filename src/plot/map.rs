@@ -25,14 +25,17 @@ const RECT_WIDTH: f64 = 2.0;
 /// The colour of every distinct label of a map, in sorted label order (the legend order).
 ///
 /// [`SAFE_STATE`] and [`SAFE_LABEL`] are always [`SAFE_STATE_COLOUR`] (light green) and
-/// [`NO_STABLE_STATE`] always [`NO_STABLE_STATE_COLOUR`] (grey); the other labels take the
-/// categorical palette in sorted order, so the colours depend only on the set of labels present.
+/// [`NO_STABLE_STATE`] always [`NO_STABLE_STATE_COLOUR`] (grey). Every other label has a colour
+/// of its own, the same in every picture whatever other labels it shares it with: the
+/// [`COMMON_LABELS`] take the categorical palette in their order (the commonest the most
+/// distinct colours), any other label the colour its name hashes to beyond them; where two
+/// labels of one picture meet on one colour, the later in sorted order takes the next free one.
 pub fn map_colours<'a, S>(labels: impl IntoIterator<Item = &'a S>) -> Vec<(String, [u8; 3])>
 where
     S: AsRef<str> + ?Sized + 'a,
 {
     let distinct: BTreeSet<&str> = labels.into_iter().map(AsRef::as_ref).collect();
-    let mut next = 0usize;
+    let mut taken = BTreeSet::new();
     distinct
         .into_iter()
         .map(|label| {
@@ -40,14 +43,45 @@ where
                 SAFE_STATE | SAFE_LABEL => SAFE_STATE_COLOUR,
                 NO_STABLE_STATE => NO_STABLE_STATE_COLOUR,
                 _ => {
-                    let c = categorical(next);
-                    next += 1;
-                    c
+                    let mut k = colour_number(label);
+                    while !taken.insert(k) {
+                        k += 1;
+                    }
+                    categorical(k)
                 }
             };
             (label.to_string(), colour)
         })
         .collect()
+}
+
+/// The `n/I` states met most often in maps and charts, commonest first, and the charts'
+/// `1/0, margin` (a margin violated in a `1/0` band: yellow, the palette's caution colour, not
+/// a green beside `safe`): each keeps the palette colour of its position in every picture.
+pub const COMMON_LABELS: [&str; 10] = [
+    "1/1",
+    "2/0-1",
+    "2/1",
+    "1/2",
+    "1/0, margin",
+    "2/0-2",
+    "2/1-2",
+    "2/0",
+    "1/F",
+    "3/0-1",
+];
+
+/// The preferred colour number of a label: its place in [`COMMON_LABELS`], else a number
+/// beyond them from the FNV-1a hash of its name (a fixed function, so the same in every run
+/// and picture).
+fn colour_number(label: &str) -> usize {
+    if let Some(k) = COMMON_LABELS.iter().position(|&c| c == label) {
+        return k;
+    }
+    let h = label.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    COMMON_LABELS.len() + (h % 64) as usize
 }
 
 /// A validated map with its cells.

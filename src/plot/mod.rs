@@ -39,7 +39,7 @@ mod sweep;
 mod theme;
 
 pub use error::PlotError;
-pub use map::map_colours;
+pub use map::{map_colours, COMMON_LABELS};
 pub use sweep::stability_runs;
 pub use theme::heatmap_colour;
 

@@ -88,8 +88,8 @@ fn recommendation_md(s: &mut String, d: &DesignConfig, out: &Outcome, u: Units) 
             "| {} | {} | [{}, {}] |",
             v.param.name(),
             u.param(v.param, *x),
-            v.lower,
-            v.upper
+            u.param(v.param, v.lower),
+            u.param(v.param, v.upper)
         );
     }
     if let Some(dec) = &out.decision {
@@ -195,7 +195,7 @@ fn ranges_md(s: &mut String, dec: &Decision, u: Units) {
         let _ = writeln!(
             s,
             "\nRobust ranges (the whole tolerance band b ± {} safe in every scenario): {}.",
-            r.b_tolerance,
+            u.b(r.b_tolerance),
             if r.robust.is_empty() {
                 "none".to_string()
             } else {
@@ -450,6 +450,11 @@ fn chart_plot(u: &Units, c: &Chart) -> MapPlot {
         ),
     });
     if let Some((bx, ly)) = c.tolerance_box {
+        let label = if ly.1 > ly.0 {
+            "tolerance box (b ± δb × load scenarios)"
+        } else {
+            "tolerance band (b ± δb at the design load)"
+        };
         // Without load scatter the box is a line: give it half a cell of height.
         let cell = (c.load[c.load.len() - 1] - c.load[0]) / (c.load.len().max(2) - 1) as f64;
         let ly = if ly.1 - ly.0 < 0.25 * cell {
@@ -460,7 +465,7 @@ fn chart_plot(u: &Units, c: &Chart) -> MapPlot {
         mp.rects.push(Rect {
             x: bx,
             y: ly,
-            label: "tolerance box (b ± δb × load scenarios)".into(),
+            label: label.into(),
         });
     }
     if let Some(sc) = u.0 {

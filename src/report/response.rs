@@ -156,13 +156,30 @@ impl<'a> Parameters<'a> {
 struct PhysicalSummary<'a> {
     scales: &'a crate::units::Scales,
     folds_rpm: Vec<f64>,
-    jumps_rpm: Vec<(f64, f64)>,
+    jumps_rpm: Vec<RpmInterval>,
     peak_rpm: Option<f64>,
     peak_lambda_amp_um: Option<f64>,
-    impacts_rpm: Vec<(f64, f64, crate::impact::Impact, bool)>,
+    impacts_rpm: Vec<RpmImpact>,
     /// Largest dynamic factor K_v over the stable solutions of the branch.
     max_dynamic_factor: Option<f64>,
+    /// Largest mesh force over the stable solutions, N.
     max_mesh_force_n: f64,
+}
+
+/// A jump's pinion-speed interval (the `jumps` entry in rpm).
+#[derive(Serialize)]
+struct RpmInterval {
+    rpm_lo: f64,
+    rpm_hi: f64,
+}
+
+/// An impact stretch in pinion rpm (the `impacts` entry in rpm).
+#[derive(Serialize)]
+struct RpmImpact {
+    rpm_lo: f64,
+    rpm_hi: f64,
+    index: crate::impact::Impact,
+    stable: bool,
 }
 
 #[derive(Serialize)]
@@ -200,20 +217,21 @@ pub fn sweep_summary_json(
             jumps_rpm: r
                 .jumps
                 .iter()
-                .map(|j| (sc.rpm_of(j.omega_lo), sc.rpm_of(j.omega_hi)))
+                .map(|j| RpmInterval {
+                    rpm_lo: sc.rpm_of(j.omega_lo),
+                    rpm_hi: sc.rpm_of(j.omega_hi),
+                })
                 .collect(),
             peak_rpm: r.peak.map(|p| sc.rpm_of(p.omega)),
             peak_lambda_amp_um: r.peak.map(|p| sc.um_of(p.lambda_amp)),
             impacts_rpm: r
                 .impacts
                 .iter()
-                .map(|i| {
-                    (
-                        sc.rpm_of(i.omega_lo),
-                        sc.rpm_of(i.omega_hi),
-                        i.index,
-                        i.stable,
-                    )
+                .map(|i| RpmImpact {
+                    rpm_lo: sc.rpm_of(i.omega_lo),
+                    rpm_hi: sc.rpm_of(i.omega_hi),
+                    index: i.index,
+                    stable: i.stable,
                 })
                 .collect(),
             max_dynamic_factor: (r.model.fpm > 0.0).then(|| pmax / r.model.fpm),

@@ -285,7 +285,8 @@ impl Study {
             file: fname.clone(),
             message,
         };
-        let f: StudyFile = toml::from_str(src).map_err(|e| invalid(e.to_string().trim().into()))?;
+        let f: StudyFile = toml::from_str(src)
+            .map_err(|e| invalid(crate::check::serde_message(e.to_string().trim())))?;
         let (base_src, base_file) = match (&f.study.base, &f.base) {
             (Some(rel), None) => {
                 let p = file.parent().unwrap_or(Path::new(".")).join(rel);

@@ -241,9 +241,16 @@ fn safe_range_case(
             .map(|b| b.explanation.clone())
             .unwrap_or_default()),
     );
+    // Nothing to agree with where no safe interval was found and nothing recommended: no
+    // time-domain check ran, and the column stays empty rather than reading "agrees".
+    let checked = !dec.intervals.is_empty() || rec.is_some();
     m.insert(
         "time_domain_agrees".into(),
-        json!(dec.intervals.iter().all(|c| c.agrees) && (rec.is_none() || dec.verified)),
+        if checked {
+            json!(dec.intervals.iter().all(|c| c.agrees) && (rec.is_none() || dec.verified))
+        } else {
+            Value::Null
+        },
     );
     m.insert("sweeps".into(), json!(r.evaluations));
     if let Some(phys) = &p.physical {

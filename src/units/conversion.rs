@@ -50,6 +50,9 @@ pub struct Conversion {
     pub agma: Option<AgmaCheck>,
     /// Warnings: design limits exceeded that are not errors.
     pub warnings: Vec<String>,
+    /// `gear.backlash_min_um`, the smallest acceptable backlash (µm, the user's measure), when
+    /// given: no nominal backlash and no design range may go below it (docs/model.md §11.6).
+    pub backlash_min_um: Option<f64>,
 }
 
 /// The derived-quantity trace of a conversion under construction, with its warnings.

@@ -125,6 +125,7 @@ impl GearPair {
             load_cases,
             agma,
             warnings: tr.warnings,
+            backlash_min_um: self.backlash_min_um,
         })
     }
 }

@@ -198,7 +198,7 @@ impl GearPair {
                             toml::Value::Float(f) => crate::check::shown(*f),
                             other => other.to_string(),
                         },
-                        crate::check::compact_numbers(msg.lines().next().unwrap_or("").trim())
+                        crate::check::serde_message(msg.lines().next().unwrap_or("").trim())
                     ),
                 });
             }
