@@ -761,6 +761,26 @@ fn convert_and_physical_outputs() {
         serde_json::from_str(&std::fs::read_to_string(d.join("phys/sweep_summary.json")).unwrap())
             .unwrap();
     assert!(j["physical"]["max_dynamic_factor"].as_f64().unwrap() > 1.0);
+    // The printed summary gives the peak's pinion speed and amplitude in µm beside Ω and λa:
+    // the values of sweep_summary.json (its `peak` and its `physical` block).
+    let (ok, stdout, err) = run(&[
+        "sweep",
+        p.to_str().unwrap(),
+        "--set",
+        "sweep.omega_max=0.3",
+        "--out",
+        d.join("phys2").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let want = format!(
+        "λa = {:.4} ({:.2} µm) at Ω = {:.6} ({:.0} rpm)",
+        f(&j["peak"]["lambda_amp"]),
+        f(&j["physical"]["peak_lambda_amp_um"]),
+        f(&j["peak"]["omega"]),
+        f(&j["physical"]["peak_rpm"])
+    );
+    assert!(stdout.contains(&want), "`{want}` missing from:\n{stdout}");
     // A non-dimensional problem has nothing to convert.
     let (ok, _, err) = run(&["convert", paper_path().to_str().unwrap()]);
     assert!(!ok && err.contains("[gear]"), "{err}");

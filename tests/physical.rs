@@ -203,3 +203,72 @@ fn physical_and_non_dimensional_runs_give_the_same_branch_map_and_decision() {
         "{ph}"
     );
 }
+
+/// The designer's summary of a design (terminal and report.md) states the figures of
+/// report.json's `physical` block, rounded as printed, and K_v is the peak over the static mesh
+/// force.
+#[test]
+fn the_designer_summary_states_the_physical_block() {
+    use gearopt::design::Judge;
+    use gearopt::report::design::{design_physical, design_physical_text};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    let p = load_problem(&path, &[]).expect("differential.toml loads");
+    let d = p.design.as_ref().expect("a design section");
+    let band = p.band().expect("a band");
+    let judged = Judge::new(&p.sweep, band, d)
+        .judge(&p.model, d.deciding_form())
+        .expect("the nominal design is judged");
+    let m = design_physical(&p, p.model.b, p.model.fpm, Some(&judged)).expect("physical");
+    let text = design_physical_text(&p, p.model.b, p.model.fpm, &judged).expect("physical");
+    let kv = m["peak_mesh_force_n"] / m["static_mesh_force_n"];
+    assert!((m["dynamic_factor"] - kv).abs() <= 1e-9 * kv, "{m:?}");
+    for part in [
+        format!(
+            "peak λ amplitude {:.2} µm at {:.0} rpm",
+            m["peak_amp_um"], m["peak_rpm"]
+        ),
+        format!(
+            "contact margin {:.2} µm at {:.0} rpm",
+            m["contact_margin_um"], m["contact_rpm"]
+        ),
+        format!(
+            "peak mesh force {:.0} N against {:.0} N static: K_v = {kv:.2}",
+            m["peak_mesh_force_n"], m["static_mesh_force_n"]
+        ),
+    ] {
+        assert!(text.contains(&part), "`{part}` missing from: {text}");
+    }
+    // The band's pinion speeds bound the peak's and the margin's.
+    for k in ["peak_rpm", "contact_rpm"] {
+        assert!(
+            (4500.0 - 1e-6..=9000.0 + 1e-6).contains(&m[k]),
+            "{k} = {}",
+            m[k]
+        );
+    }
+}
+
+/// A physical pair's scenarios are named with their designer's values too: the load cases as
+/// pinion torque (120 and 150 N·m in the file), the value in N·m being the torque the case was
+/// converted from.
+#[test]
+fn load_case_scenarios_are_named_in_newton_metres() {
+    use gearopt::design::scenarios::scenarios;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    let p = load_problem(&path, &[]).expect("differential.toml loads");
+    let d = p.design.as_ref().expect("a design section");
+    let names: Vec<String> = scenarios(&d.tolerances, &p.model)
+        .into_iter()
+        .map(|s| s.name)
+        .collect();
+    let s = &p.physical.as_ref().unwrap().conversion.scales;
+    let fpm = |t: f64| s.fpm_of_torque(t);
+    assert_eq!(
+        names,
+        [
+            "nominal".to_string(),
+            format!("fpm = {:.5} (120.0 N·m)", fpm(120.0)),
+            format!("fpm = {:.5} (150.0 N·m)", fpm(150.0)),
+        ]
+    );
+}

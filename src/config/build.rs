@@ -519,6 +519,12 @@ fn tolerances(d: &DesignSection, physical: Option<&Physical>) -> Result<Toleranc
         if !cases.is_empty() && !t.scatter.iter().any(|(q, _)| *q == Param::Fpm) {
             t.scatter.push((Param::Fpm, Spread::Cases(cases)));
         }
+        // Both conversions are proportional (docs/model.md §11.5, §11.7).
+        let s = &p.conversion.scales;
+        t.physical = vec![
+            (Param::Fpm, s.torque_of_fpm(1.0), "N·m"),
+            (Param::Fe, s.um_of(1.0), "µm"),
+        ];
     }
     Ok(t)
 }

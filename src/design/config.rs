@@ -147,6 +147,10 @@ pub struct Tolerances {
     /// ± absolute tolerance of the backlash b (0: none).
     pub b: f64,
     pub scatter: Vec<(Param, Spread)>,
+    /// For a physical pair, the designer's value of a scattered parameter, `factor`·value in
+    /// `unit` (the load as pinion torque in N·m, fe in µm): shown in the scenarios' names.
+    #[serde(skip)]
+    pub physical: Vec<(Param, f64, &'static str)>,
 }
 
 impl Tolerances {

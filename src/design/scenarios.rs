@@ -59,7 +59,12 @@ pub fn scenarios(tol: &Tolerances, nominal: &Model) -> Vec<Scenario> {
             .collect();
         let name = values
             .iter()
-            .map(|(p, v)| format!("{} = {v:.5}", p.name()))
+            .map(
+                |&(p, v)| match tol.physical.iter().find(|(q, _, _)| *q == p) {
+                    Some((_, f, unit)) => format!("{} = {v:.5} ({:.1} {unit})", p.name(), f * v),
+                    None => format!("{} = {v:.5}", p.name()),
+                },
+            )
             .collect::<Vec<_>>()
             .join(", ");
         out.push(Scenario { name, values });

@@ -167,6 +167,33 @@ pub fn design_physical(
     Some(m)
 }
 
+/// [`design_physical`] in words, for the terminal and `report.md`: "peak λ amplitude 4.66 µm
+/// at 9000 rpm, contact margin 4.94 µm at 7042 rpm (on the line of action at the mean cone),
+/// peak mesh force 7229 N against 4466 N static: K_v = 1.62".
+pub fn design_physical_text(
+    problem: &Problem,
+    b: f64,
+    fpm: f64,
+    judged: &crate::design::Judged,
+) -> Option<String> {
+    let m = design_physical(problem, b, fpm, Some(judged))?;
+    let v = |k: &str| m.get(k).copied().unwrap_or(f64::NAN);
+    let kv = m
+        .get("dynamic_factor")
+        .map(|k| format!(": K_v = {k:.2}"))
+        .unwrap_or_default();
+    Some(format!(
+        "peak λ amplitude {:.2} µm at {:.0} rpm, contact margin {:.2} µm at {:.0} rpm (on the \
+         line of action at the mean cone), peak mesh force {:.0} N against {:.0} N static{kv}",
+        v("peak_amp_um"),
+        v("peak_rpm"),
+        v("contact_margin_um"),
+        v("contact_rpm"),
+        v("peak_mesh_force_n"),
+        v("static_mesh_force_n"),
+    ))
+}
+
 /// The AGMA comparison of ranges.
 pub fn agma_of(problem: &Problem, r: &SafeRanges) -> Option<super::units::AgmaComparison> {
     let safe: Vec<(f64, f64)> = r.safe.iter().map(|s| (s.lo, s.hi)).collect();
@@ -441,14 +468,22 @@ pub fn optimise_text(
             (Some(r), _) => {
                 let _ = writeln!(s, "  {}", r.explanation);
                 if let (Some(sc), Some(m)) = (u.0, u.measure()) {
+                    let fpm = d.model_at(&problem.model, &out.design).fpm;
                     let _ = writeln!(
                         s,
                         "  recommended backlash {:.1} µm ({m}) at {:.1} N·m, robust range {:.1}–{:.1} µm",
                         sc.backlash_um_of_b(r.b),
-                        sc.torque_of_fpm(d.model_at(&problem.model, &out.design).fpm),
+                        sc.torque_of_fpm(fpm),
                         sc.backlash_um_of_b(r.robust.0),
                         sc.backlash_um_of_b(r.robust.1)
                     );
+                    if let Some(t) = dec
+                        .design
+                        .as_ref()
+                        .and_then(|j| design_physical_text(problem, r.b, fpm, j))
+                    {
+                        let _ = writeln!(s, "  at the design: {t}");
+                    }
                 }
             }
             (None, Some(b)) => {

@@ -49,13 +49,18 @@ pub fn report_md(
     );
     recommendation_md(&mut s, d, out, u);
     if let Some(dec) = &out.decision {
-        metrics_md(&mut s, dec, d, band);
+        let physical = dec.design.as_ref().and_then(|j| {
+            let b = dec.recommendation.as_ref()?.b;
+            let fpm = d.model_at(&problem.model, &out.design).fpm;
+            super::design::design_physical_text(problem, b, fpm, j)
+        });
+        metrics_md(&mut s, dec, d, band, physical);
         ranges_md(&mut s, dec, u);
         if let Some(a) = super::design::agma_of(problem, &dec.ranges) {
             let _ = writeln!(s, "\n### Beside the AGMA rule of thumb\n\n{}", a.note);
         }
         scenarios_md(&mut s, dec);
-        verification_md(&mut s, dec, d);
+        verification_md(&mut s, dec, d, u);
     }
     candidates_md(&mut s, d, out, u);
     if !pictures.is_empty() {
@@ -109,7 +114,14 @@ fn recommendation_md(s: &mut String, d: &DesignConfig, out: &Outcome, u: Units) 
     }
 }
 
-fn metrics_md(s: &mut String, dec: &Decision, d: &DesignConfig, band: &Band) {
+/// The design's metrics; `physical`: the same in the designer's units (a physical pair).
+fn metrics_md(
+    s: &mut String,
+    dec: &Decision,
+    d: &DesignConfig,
+    band: &Band,
+    physical: Option<String>,
+) {
     let Some(j) = &dec.design else { return };
     let m = &j.metrics;
     let _ = writeln!(
@@ -153,6 +165,9 @@ fn metrics_md(s: &mut String, dec: &Decision, d: &DesignConfig, band: &Band) {
             format!("not safe: {}", j.verdict.describe(band, m))
         }
     );
+    if let Some(t) = physical {
+        let _ = writeln!(s, "\nIn the designer's units: {t}.");
+    }
 }
 
 fn ranges_md(s: &mut String, dec: &Decision, u: Units) {
@@ -264,7 +279,7 @@ fn scenarios_md(s: &mut String, dec: &Decision) {
     );
 }
 
-fn verification_md(s: &mut String, dec: &Decision, d: &DesignConfig) {
+fn verification_md(s: &mut String, dec: &Decision, d: &DesignConfig, u: Units) {
     if dec.verification.is_empty() {
         return;
     }
@@ -287,9 +302,9 @@ fn verification_md(s: &mut String, dec: &Decision, d: &DesignConfig) {
     for c in &dec.verification {
         let _ = writeln!(
             s,
-            "| {} | {:.4} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} |",
             c.scenario,
-            c.omega,
+            u.omega(c.omega),
             c.describe(),
             c.rel_diff_hbm
                 .map(|r| format!("{r:.1e}"))

@@ -406,13 +406,27 @@ pub fn sweep_text(problem: &Problem, r: &FrequencyResponse, elapsed_ms: f64) -> 
             v.join(", ")
         }
     };
+    // A physical pair's speeds in pinion rpm and amplitudes in µm beside the model's values.
+    let sc = Units::of(problem).0;
+    let w = |omega: f64| match sc {
+        Some(sc) => format!("{omega:.6} ({:.0} rpm)", sc.rpm_of(omega)),
+        None => format!("{omega:.6}"),
+    };
+    let amp = |a: f64| match sc {
+        Some(sc) => format!("{a:.4} ({:.2} µm)", sc.um_of(a)),
+        None => format!("{a:.4}"),
+    };
     let _ = writeln!(
         s,
         "  folds:        {}",
         list(
             r.folds
                 .iter()
-                .map(|f| format!("Ω = {:.6} (λa {:.4})", f.omega, f.lambda_amp))
+                .map(|f| match sc {
+                    // Without nested brackets: the values carry their physical ones already.
+                    Some(_) => format!("Ω = {} with λa {}", w(f.omega), amp(f.lambda_amp)),
+                    None => format!("Ω = {} (λa {})", w(f.omega), amp(f.lambda_amp)),
+                })
                 .collect()
         )
     );
@@ -422,7 +436,7 @@ pub fn sweep_text(problem: &Problem, r: &FrequencyResponse, elapsed_ms: f64) -> 
         list(
             r.jumps
                 .iter()
-                .map(|j| format!("[{:.6}, {:.6}]", j.omega_lo, j.omega_hi))
+                .map(|j| format!("[{}, {}]", w(j.omega_lo), w(j.omega_hi)))
                 .collect()
         )
     );
@@ -430,8 +444,9 @@ pub fn sweep_text(problem: &Problem, r: &FrequencyResponse, elapsed_ms: f64) -> 
         Some(p) => {
             let _ = writeln!(
                 s,
-                "  peak:         λa = {:.4} at Ω = {:.6} (stable solutions)",
-                p.lambda_amp, p.omega
+                "  peak:         λa = {} at Ω = {} (stable solutions)",
+                amp(p.lambda_amp),
+                w(p.omega)
             );
         }
         None => {
@@ -445,10 +460,10 @@ pub fn sweep_text(problem: &Problem, r: &FrequencyResponse, elapsed_ms: f64) -> 
             r.impacts
                 .iter()
                 .map(|i| format!(
-                    "I = {} on [{:.6}, {:.6}]{}",
+                    "I = {} on [{}, {}]{}",
                     i.index,
-                    i.omega_lo,
-                    i.omega_hi,
+                    w(i.omega_lo),
+                    w(i.omega_hi),
                     if i.stable { "" } else { " (unstable)" }
                 ))
                 .collect()
@@ -460,7 +475,7 @@ pub fn sweep_text(problem: &Problem, r: &FrequencyResponse, elapsed_ms: f64) -> 
         list(
             r.bifurcations
                 .iter()
-                .map(|b| format!("{} at Ω = {:.6}", b.kind.name(), b.omega))
+                .map(|b| format!("{} at Ω = {}", b.kind.name(), w(b.omega)))
                 .collect()
         )
     );

@@ -178,7 +178,8 @@ impl Units<'_> {
         p.band = p.band.map(|(a, b)| (x(a), x(b)));
         p.backlash = p.backlash.map(y);
         p.x_label = "pinion speed (rpm)".into();
-        p.y_label = "dynamic transmission error λ (µm)".into();
+        // Not the backlash's measure (normal, at the outer cone as a rule): say which.
+        p.y_label = "dynamic transmission error λ (µm on the line of action, mean cone)".into();
         p.title = format!(
             "{} — Ω = n₁ / {:.0} rpm, λ in units of b_c = {:.2} µm",
             p.title,
