@@ -167,9 +167,9 @@ pub fn design_physical(
     Some(m)
 }
 
-/// [`design_physical`] in words, for the terminal and `report.md`: "peak λ amplitude 4.66 µm
-/// at 9000 rpm, contact margin 4.94 µm at 7042 rpm (on the line of action at the mean cone),
-/// peak mesh force 7229 N against 4466 N static: K_v = 1.62".
+/// [`design_physical`] in words, for the terminal and `report.md` (docs/model.md §11.9): "peak
+/// λ amplitude 4.66 µm at 9000 rpm, contact margin 4.94 µm at 7042 rpm (on the line of action
+/// at the mean cone), peak mesh force 7229 N against 4466 N static: K_v = 1.62".
 pub fn design_physical_text(
     problem: &Problem,
     b: f64,
