@@ -396,13 +396,6 @@ fn variable(
     let (param, lower, upper) = match (name, physical) {
         ("backlash_um", Some(p)) => {
             let s = &p.conversion.scales;
-            if let Some(jmin) = p.conversion.backlash_min_um.filter(|&j| lo < j) {
-                let allowed = format!(
-                    "a lower bound >= gear.backlash_min_um = {} µm",
-                    crate::check::shown(jmin)
-                );
-                return Err(below_minimum_backlash(&key, lo, allowed));
-            }
             (Param::B, s.b_of_backlash_um(lo), s.b_of_backlash_um(hi))
         }
         ("torque_nm", Some(p)) => {
@@ -424,23 +417,12 @@ fn variable(
                 ),
                 reason: format!("unknown parameter `{name}`"),
             })?;
-            if let Some(p) = physical.filter(|_| param == Param::B) {
-                let s = &p.conversion.scales;
-                let min = p.conversion.backlash_min_um;
-                // b of the minimum carries the conversion's rounding: a bound equal to it to
-                // 1e-9 is the minimum itself.
-                if let Some(jmin) = min.filter(|&j| lo < s.b_of_backlash_um(j) * (1.0 - 1e-9)) {
-                    let allowed = format!(
-                        "a lower bound >= {:.5} (b of gear.backlash_min_um = {} µm)",
-                        s.b_of_backlash_um(jmin),
-                        crate::check::shown(jmin)
-                    );
-                    return Err(below_minimum_backlash(&key, lo, allowed));
-                }
-            }
             (param, lo, hi)
         }
     };
+    if param == Param::B {
+        below_minimum_backlash(&key, name, lo, lower, physical)?;
+    }
     Ok(Variable {
         param,
         lower,
@@ -448,15 +430,35 @@ fn variable(
     })
 }
 
-/// A design range of the backlash whose lower bound `lo` lies below `gear.backlash_min_um`:
-/// the design would offer backlash the pair does not allow.
-fn below_minimum_backlash(key: &str, lo: f64, allowed: String) -> RangeError {
-    RangeError {
+/// Refuses a design range of the backlash whose lower bound (`lo` as given under `name`,
+/// `lower` as the model's b) lies below `gear.backlash_min_um`: the design would offer
+/// backlash the pair does not allow (docs/model.md §11.6). Compared in b, where the minimum
+/// carries the conversion's rounding: a bound equal to it to 1e-9 is the minimum itself.
+fn below_minimum_backlash(
+    key: &str,
+    name: &str,
+    lo: f64,
+    lower: f64,
+    physical: Option<&Physical>,
+) -> Result<(), RangeError> {
+    let Some((p, jmin)) = physical.and_then(|p| Some((p, p.conversion.backlash_min_um?))) else {
+        return Ok(());
+    };
+    let b_min = p.conversion.scales.b_of_backlash_um(jmin);
+    if lower >= b_min * (1.0 - 1e-9) {
+        return Ok(());
+    }
+    let jmin = crate::check::shown(jmin);
+    Err(RangeError {
         key: key.to_string(),
         value: lo,
-        allowed,
+        allowed: if name == "backlash_um" {
+            format!("a lower bound >= gear.backlash_min_um = {jmin} µm")
+        } else {
+            format!("a lower bound >= {b_min:.5} (b of gear.backlash_min_um = {jmin} µm)")
+        },
         reason: "the design range reaches below the stated minimum backlash".into(),
-    }
+    })
 }
 
 /// `[design.tolerances]`: `<param> = δ` (±) or `[lo, hi]`, `load_cases = [fpm, …]`; for a
