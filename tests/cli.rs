@@ -661,6 +661,13 @@ fn safe_range_prints_and_writes_intervals() {
         !ok && err.contains("--b-range 2,1") && err.contains("0 < LO < HI"),
         "{err}"
     );
+    // A scan reaching below the pair's minimum backlash is refused before any work.
+    let diff = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    let (ok, _, err) = run(&["safe-range", diff.to_str().unwrap(), "--b-range", "0.5,2"]);
+    assert!(
+        !ok && err.contains("--b-range LO = 0.5") && err.contains("76.2 µm"),
+        "{err}"
+    );
     // Negative numbers reach the range check (not clap's "unexpected argument").
     for (flag, v) in [("--tol", "-1"), ("--grid", "-5")] {
         let (ok, _, err) = run(&["safe-range", p.to_str().unwrap(), flag, v]);

@@ -109,6 +109,57 @@ fn a_design_range_below_the_minimum_backlash_is_refused() {
     close(s.backlash_um_of_b(d.variables[0].lower), 50.0, "50 µm");
 }
 
+/// When b is not a design variable, the backlash scanned (safe ranges, pictures) starts at the
+/// pair's minimum, not at the default 0.1: a lower minimum lowers the start, and with the
+/// variable the scan is its bounds.
+#[test]
+fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    let scan = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let p = load_problem(&path, &sets).expect("differential.toml loads");
+        let s = p.physical.as_ref().unwrap().conversion.scales.clone();
+        let (lo, hi) = p.design_settings().b_scan(p.model.b);
+        (s.backlash_um_of_b(lo), hi)
+    };
+    let torque_only = "design.variables={torque_nm=[60.0, 120.0]}";
+    // The file's load cases and a load chosen by the design exclude each other: the error
+    // names the [gear] key (with its line) and the override that made the load a variable.
+    let sets = vec![torque_only.to_string()];
+    let err = load_problem(&path, &sets)
+        .expect_err("load cases")
+        .to_string();
+    for part in [
+        "--set design.variables=",
+        "gear.load_cases_nm",
+        "design.variables.torque_nm",
+        "line 81",
+    ] {
+        assert!(err.contains(part), "`{part}` missing from: {err}");
+    }
+    let (lo, hi) = scan(&[torque_only, "gear.load_cases_nm=[]"]);
+    close(lo, 76.2, "scan start at 76.2 µm");
+    close(hi, 2.0, "default end");
+    let (lo, _) = scan(&[
+        torque_only,
+        "gear.load_cases_nm=[]",
+        "gear.backlash_min_um=40.0",
+    ]);
+    close(lo, 40.0, "scan start at a lower minimum");
+    // Below the default start, the default start stays (b = 0.1 is 10 µm here).
+    let (lo, _) = scan(&[
+        torque_only,
+        "gear.load_cases_nm=[]",
+        "gear.backlash_min_um=5.0",
+    ]);
+    close(lo, 10.0, "the default start above a small minimum");
+    let (lo, _) = scan(&[]);
+    close(lo, 76.2, "the variable's bounds");
+    let (lo, hi) = scan(&["design.variables.backlash_um=[90.0, 150.0]"]);
+    close(lo, 90.0, "the variable's lower bound");
+    close(hi, 1.5, "the variable's upper bound");
+}
+
 #[test]
 fn physical_and_non_dimensional_runs_give_the_same_branch_map_and_decision() {
     let small = [

@@ -381,6 +381,24 @@ fn a_physical_study_reports_micrometres_newton_metres_and_rpm() {
         m("peak_rpm")
     );
     assert!((m("peak_amp_um") - s.length_scale_um * m("peak_amp")).abs() < 1e-9);
+    // A scan of the study reaching below the pair's minimum backlash is refused at load.
+    let g = d.join("low.toml");
+    std::fs::write(
+        &g,
+        format!(
+            "[study]\nbase = \"{}\"\nanalyses = [\"safe_range\"]\n\
+             [grid]\n\"gear.torque_nm\" = [60.0]\n[safe_range]\nb_range = [0.5, 2.0]\n",
+            base.display()
+        ),
+    )
+    .unwrap();
+    let err = Study::load(&g).expect_err("below 76.2 µm").to_string();
+    assert!(
+        err.contains("case 0 (gear.torque_nm = 60.0)")
+            && err.contains("safe_range.b_range = 0.5")
+            && err.contains("76.2 µm"),
+        "{err}"
+    );
 }
 
 /// The table's columns are unique whatever the analyses (the optimise status is not the case

@@ -420,44 +420,13 @@ fn variable(
             (param, lo, hi)
         }
     };
-    if param == Param::B {
-        below_minimum_backlash(&key, name, lo, lower, physical)?;
+    if let (Param::B, Some(f)) = (param, physical.and_then(Physical::backlash_floor)) {
+        f.check(&key, lo, lower, name == "backlash_um")?;
     }
     Ok(Variable {
         param,
         lower,
         upper,
-    })
-}
-
-/// Refuses a design range of the backlash whose lower bound (`lo` as given under `name`,
-/// `lower` as the model's b) lies below `gear.backlash_min_um`: the design would offer
-/// backlash the pair does not allow (docs/model.md §11.6). Compared in b, where the minimum
-/// carries the conversion's rounding: a bound equal to it to 1e-9 is the minimum itself.
-fn below_minimum_backlash(
-    key: &str,
-    name: &str,
-    lo: f64,
-    lower: f64,
-    physical: Option<&Physical>,
-) -> Result<(), RangeError> {
-    let Some((p, jmin)) = physical.and_then(|p| Some((p, p.conversion.backlash_min_um?))) else {
-        return Ok(());
-    };
-    let b_min = p.conversion.scales.b_of_backlash_um(jmin);
-    if lower >= b_min * (1.0 - 1e-9) {
-        return Ok(());
-    }
-    let jmin = crate::check::shown(jmin);
-    Err(RangeError {
-        key: key.to_string(),
-        value: lo,
-        allowed: if name == "backlash_um" {
-            format!("a lower bound >= gear.backlash_min_um = {jmin} µm")
-        } else {
-            format!("a lower bound >= {b_min:.5} (b of gear.backlash_min_um = {jmin} µm)")
-        },
-        reason: "the design range reaches below the stated minimum backlash".into(),
     })
 }
 
@@ -519,6 +488,20 @@ fn tolerances(d: &DesignSection, physical: Option<&Physical>) -> Result<Toleranc
             .map(|c| c.fpm)
             .collect();
         if !cases.is_empty() && !t.scatter.iter().any(|(q, _)| *q == Param::Fpm) {
+            // Named here: the cases would otherwise be refused under a key the file lacks.
+            if let Some(v) = ["torque_nm", "fpm"]
+                .into_iter()
+                .find(|v| d.variables.contains_key(*v))
+            {
+                return Err(RangeError {
+                    key: "gear.load_cases_nm".into(),
+                    value: f64::NAN,
+                    allowed: "no load cases when the load is a design variable (its scatter is \
+                              design.tolerances.torque_nm = ±δ)"
+                        .into(),
+                    reason: format!("the load is chosen by the design (design.variables.{v})"),
+                });
+            }
             t.scatter.push((Param::Fpm, Spread::Cases(cases)));
         }
         // Both conversions are proportional (docs/model.md §11.5, §11.7).
@@ -651,6 +634,7 @@ fn design(
         chart_grid: grid("design.chart_grid", &d.chart_grid)?,
         tolerances: tolerances(d, physical)?,
         time,
+        backlash_floor: physical.and_then(Physical::backlash_floor),
     };
     cfg.validate(model)?;
     Ok(cfg)

@@ -9,7 +9,7 @@ mod build;
 pub mod file;
 
 use crate::check::RangeError;
-use crate::design::{Band, DesignConfig};
+use crate::design::{BacklashFloor, Band, DesignConfig};
 use crate::map::MapConfig;
 use crate::model::Model;
 use crate::response::SweepConfig;
@@ -156,6 +156,17 @@ pub struct Physical {
     pub conversion: Conversion,
 }
 
+impl Physical {
+    /// `gear.backlash_min_um` in µm and as b, when the pair states it (docs/model.md §11.6).
+    pub fn backlash_floor(&self) -> Option<BacklashFloor> {
+        let um = self.conversion.backlash_min_um?;
+        Some(BacklashFloor {
+            um,
+            b: self.conversion.scales.b_of_backlash_um(um),
+        })
+    }
+}
+
 /// A fully validated problem.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Problem {
@@ -186,6 +197,15 @@ pub struct Origin {
 }
 
 impl Problem {
+    /// The `[design]` settings, else the defaults (the safe-range command needs no `[design]`);
+    /// either way with the pair's smallest backlash (docs/model.md §11.6).
+    pub fn design_settings(&self) -> DesignConfig {
+        self.design.clone().unwrap_or_else(|| DesignConfig {
+            backlash_floor: self.physical.as_ref().and_then(Physical::backlash_floor),
+            ..DesignConfig::defaults()
+        })
+    }
+
     /// The `[operating]` band, checked to lie inside the swept range (the design commands need
     /// both; docs/model.md §12); an error names the `--set`, flag or file line responsible.
     pub fn band(&self) -> Result<Band, ProblemError> {
@@ -318,7 +338,8 @@ fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> 
             message: match line {
                 Some(l) => format!("{message} — {bare} is set in {file}, line {l}"),
                 None if from_gear => format!("{message} — converted from [gear] of {file}"),
-                None => format!("{message} — {bare} is set in {file}"),
+                // Not written plainly: inline, or derived from other keys ([gear] load cases).
+                None => format!("{message} — {bare} comes from {file}"),
             },
         };
     }

@@ -206,6 +206,40 @@ impl Tolerances {
     }
 }
 
+/// The smallest backlash the pair allows, `gear.backlash_min_um`, in µm and as the model's b
+/// (docs/model.md §11.6).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BacklashFloor {
+    pub um: f64,
+    pub b: f64,
+}
+
+impl BacklashFloor {
+    /// Refuses a range of the backlash whose lower bound (`lo` as written under `key`, in µm when
+    /// `in_um`; `lower` the same bound as b) lies below the floor: the answer would offer backlash
+    /// the pair does not allow (docs/model.md §11.6). Compared in b, where the floor carries the
+    /// conversion's rounding: a bound equal to it to 1e-9 is the floor itself.
+    pub fn check(&self, key: &str, lo: f64, lower: f64, in_um: bool) -> Result<(), RangeError> {
+        if lower >= self.b * (1.0 - 1e-9) {
+            return Ok(());
+        }
+        let um = crate::check::shown(self.um);
+        Err(RangeError {
+            key: key.to_string(),
+            value: lo,
+            allowed: if in_um {
+                format!("a lower bound >= gear.backlash_min_um = {um} µm")
+            } else {
+                format!(
+                    "a lower bound >= {:.5} (b of gear.backlash_min_um = {um} µm)",
+                    self.b
+                )
+            },
+            reason: "the range reaches below the stated minimum backlash".into(),
+        })
+    }
+}
+
 /// Everything the design layer needs besides the model and the sweep settings (problem-file
 /// section `[design]`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -236,6 +270,9 @@ pub struct DesignConfig {
     pub tolerances: Tolerances,
     /// Time-integration settings of the checks (problem-file section `[simulate]`).
     pub time: SteadySettings,
+    /// The pair's smallest backlash, when it states one: the default scan starts there.
+    #[serde(skip)]
+    pub backlash_floor: Option<BacklashFloor>,
 }
 
 impl DesignConfig {
@@ -260,6 +297,7 @@ impl DesignConfig {
             chart_grid: (21, 11),
             tolerances: Tolerances::default(),
             time: SteadySettings::default(),
+            backlash_floor: None,
         }
     }
 
@@ -274,6 +312,25 @@ impl DesignConfig {
             .iter()
             .find(|v| v.param == Param::B)
             .map(|v| (v.lower, v.upper))
+    }
+
+    /// The backlash range scanned by the safe ranges and the pictures (docs/model.md §12): the
+    /// bounds of design variable b, else 0.1 … 2.0 (b/2 … 2b for a b outside it), starting no
+    /// lower than the pair's smallest backlash.
+    pub fn b_scan(&self, b: f64) -> (f64, f64) {
+        if let Some(r) = self.b_bounds() {
+            return r;
+        }
+        let (lo, hi) = if (0.1..=2.0).contains(&b) {
+            (0.1, 2.0)
+        } else {
+            (0.5 * b, 2.0 * b)
+        };
+        match self.backlash_floor {
+            Some(f) if f.b >= hi => (f.b, 2.0 * f.b),
+            Some(f) => (lo.max(f.b), hi),
+            None => (lo, hi),
+        }
     }
 
     /// Range checks; errors name the problem-file key.
@@ -368,5 +425,37 @@ impl DesignConfig {
         )?;
         let chart = (self.chart_grid.0 * self.chart_grid.1) as f64;
         check_sweeps("design.chart_grid", chart, &deciding)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The default scan and its floor (docs/model.md §11.6): raised to the floor, or doubled
+    /// from it when the floor lies at or above the default end; a b outside 0.1 … 2 scans b/2 … 2b.
+    #[test]
+    fn the_default_scan_is_raised_to_the_floor() {
+        let mut d = DesignConfig::defaults();
+        assert_eq!(d.b_scan(1.0), (0.1, 2.0));
+        assert_eq!(d.b_scan(4.0), (2.0, 8.0));
+        d.backlash_floor = Some(BacklashFloor { um: 76.2, b: 0.762 });
+        assert_eq!(d.b_scan(1.0), (0.762, 2.0));
+        d.backlash_floor = Some(BacklashFloor { um: 250.0, b: 2.5 });
+        assert_eq!(d.b_scan(3.0), (2.5, 6.0));
+        d.backlash_floor = Some(BacklashFloor { um: 200.0, b: 2.0 });
+        assert_eq!(d.b_scan(2.0), (2.0, 4.0));
+        let f = BacklashFloor { um: 76.2, b: 0.762 };
+        assert!(f.check("k", 0.762, 0.762 * (1.0 - 1e-10), false).is_ok());
+        let e = f.check("k", 0.7, 0.7, false).unwrap_err().to_string();
+        assert!(
+            e.contains("k = 0.7") && e.contains("0.76200") && e.contains("76.2 µm"),
+            "{e}"
+        );
+        let e = f.check("k", 70.0, 0.7, true).unwrap_err().to_string();
+        assert!(
+            e.contains("k = 70") && e.contains(">= gear.backlash_min_um = 76.2 µm"),
+            "{e}"
+        );
     }
 }

@@ -29,7 +29,9 @@ pub mod safety;
 pub mod scenarios;
 pub mod search;
 
-pub use config::{Band, Constraints, DesignConfig, Spread, Tolerances, Variable, Weights};
+pub use config::{
+    BacklashFloor, Band, Constraints, DesignConfig, Spread, Tolerances, Variable, Weights,
+};
 pub use decide::{decide, Decision, Proposal};
 pub use judge::{Judge, Judged};
 pub use metrics::{metrics, metrics_of, objective, Metrics};

@@ -51,15 +51,6 @@ pub struct Outcome {
     pub decision_sweeps: usize,
 }
 
-/// The backlash range scanned when b is not a design variable.
-pub fn default_b_range(b: f64) -> (f64, f64) {
-    if (0.1..=2.0).contains(&b) {
-        (0.1, 2.0)
-    } else {
-        (0.5 * b, 2.0 * b)
-    }
-}
-
 /// Search, decide, confirm (docs/model.md §12). `progress` receives a line per stage.
 pub fn optimise(
     model: &Model,
@@ -100,7 +91,7 @@ pub fn optimise(
         let m = ev.model_at(&x);
         let proposal = Proposal {
             model: &m,
-            b_range: d.b_bounds().unwrap_or_else(|| default_b_range(m.b)),
+            b_range: d.b_scan(m.b),
             fixed_b: b_index.is_none().then_some(m.b),
         };
         let dec = decide(&proposal, sweep, band, d);

@@ -3,7 +3,6 @@
 //! the design load, and a b × load chart of the verdict with the tolerance box.
 
 use super::decide::Decision;
-use super::optimise::default_b_range;
 use super::{Band, DesignConfig, Judge, Spread};
 use crate::grid::linspace;
 use crate::map::{domain_map, DomainMap, ExtraStarts, MapConfig};
@@ -60,7 +59,7 @@ pub fn pictures(
         window: None,
         ..sweep_cfg.clone()
     };
-    let b_range = d.b_bounds().unwrap_or_else(|| default_b_range(model.b));
+    let b_range = d.b_scan(model.b);
     // The plane around the band (three band widths either side); each row is still traced
     // from the sweep's start.
     let w = band.width();

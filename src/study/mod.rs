@@ -48,7 +48,8 @@ impl Analysis {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SafeRangeOptions {
-    /// Backlash range scanned [default: the design bounds of b, else 0.1, 2.0].
+    /// Backlash range scanned [default: the design bounds of b, else 0.1, 2.0 from no lower than
+    /// gear.backlash_min_um]; not below that minimum.
     pub b_range: Option<[f64; 2]>,
     /// Scan points and bisection tolerance [default: design.safe_grid, design.safe_tol].
     pub grid: Option<usize>,
@@ -490,6 +491,13 @@ impl Study {
         if let Some([lo, hi]) = self.safe_range.b_range {
             if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi) {
                 return Err(format!("safe_range.b_range = [{lo}, {hi}]: 0 < lo < hi"));
+            }
+            for c in &self.cases {
+                let floor = c.problem.physical.as_ref().and_then(|p| p.backlash_floor());
+                if let Some(f) = floor {
+                    f.check("safe_range.b_range", lo, lo, false)
+                        .map_err(|e| format!("case {} ({}): {e}", c.index, c.describe()))?;
+                }
             }
         }
         if let Some(g) = self.safe_range.grid {

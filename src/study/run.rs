@@ -3,7 +3,6 @@
 //! single command's result.
 
 use super::{Analysis, Case, Study};
-use crate::design::optimise::default_b_range;
 use crate::design::{decide, metrics_of, optimise, DesignConfig, Proposal, Status};
 use crate::response::sweep;
 use crate::units::scales::tidy;
@@ -175,11 +174,7 @@ fn sweep_case(case: &Case, m: &mut BTreeMap<String, Value>) -> Result<Value, Fai
 
 /// The design settings of a case with the study's safe-range options.
 fn design_of(study: &Study, case: &Case) -> DesignConfig {
-    let mut d = case
-        .problem
-        .design
-        .clone()
-        .unwrap_or_else(DesignConfig::defaults);
+    let mut d = case.problem.design_settings();
     if let Some(g) = study.safe_range.grid {
         d.safe_grid = g;
     }
@@ -207,7 +202,7 @@ fn safe_range_case(
     let d = design_of(study, case);
     let range = match study.safe_range.b_range {
         Some([lo, hi]) => (lo, hi),
-        None => d.b_bounds().unwrap_or_else(|| default_b_range(p.model.b)),
+        None => d.b_scan(p.model.b),
     };
     let proposal = Proposal {
         model: &p.model,

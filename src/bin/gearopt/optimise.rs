@@ -5,8 +5,7 @@ use crate::cli::{load, out_dir, range_flag, ProblemArgs};
 use anyhow::{bail, Result};
 use clap::Args;
 use gearopt::config::Override;
-use gearopt::design::optimise::default_b_range;
-use gearopt::design::{decide, DesignConfig, Proposal, Status};
+use gearopt::design::{decide, Proposal, Status};
 use gearopt::io::OutputSet;
 use gearopt::report::{design as report, design_md};
 use std::time::Instant;
@@ -32,7 +31,8 @@ pub struct SafeRangeArgs {
     /// Static load at which to scan (overrides model.fpm).
     #[arg(long, value_name = "V", allow_hyphen_values = true)]
     pub fpm: Option<f64>,
-    /// Backlash range to scan [default: the bounds of design variable b, else 0.1,2.0].
+    /// Backlash range to scan, as b [default: the bounds of design variable b, else 0.1,2.0
+    /// starting no lower than gear.backlash_min_um]; a range below that minimum is refused.
     #[arg(long = "b-range", value_name = "LO,HI", allow_hyphen_values = true)]
     pub b_range: Option<String>,
     /// Scan points (overrides design.safe_grid).
@@ -65,10 +65,7 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
     }
     let problem = load(&a.problem, extra)?;
     let band = problem.band()?;
-    let mut d = problem
-        .design
-        .clone()
-        .unwrap_or_else(DesignConfig::defaults);
+    let mut d = problem.design_settings();
     if let Some(g) = a.grid {
         if !(3..=10_001).contains(&g) {
             bail!("--grid {g}: must be 3 ..= 10001");
@@ -82,10 +79,13 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
         d.safe_tol = t;
     }
     let range = match (&a.b_range, &problem.map) {
-        (Some(_), Some(m)) => m.y_range,
-        _ => d
-            .b_bounds()
-            .unwrap_or_else(|| default_b_range(problem.model.b)),
+        (Some(_), Some(m)) => {
+            if let Some(f) = d.backlash_floor {
+                f.check("--b-range LO", m.y_range.0, m.y_range.0, false)?;
+            }
+            m.y_range
+        }
+        _ => d.b_scan(problem.model.b),
     };
     let dir = out_dir(&a.problem, &problem)?;
     let bar = spinner(a.problem.quiet, "safe-range");
