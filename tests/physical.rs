@@ -153,6 +153,41 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
         "gear.backlash_min_um=5.0",
     ]);
     close(lo, 10.0, "the default start above a small minimum");
+    // The converted file has no [gear]: its header states the minimum as b.
+    let p = load_problem(
+        &path,
+        &[torque_only.to_string(), "gear.load_cases_nm=[]".to_string()],
+    )
+    .unwrap();
+    let src = std::fs::read_to_string(&path).unwrap();
+    let text = equivalent_model_file(&src, &p).unwrap();
+    assert!(
+        text.contains("gear.backlash_min_um = 76.2 µm is b = 0.76200"),
+        "{text}"
+    );
+    // With the torque a design variable in the file, an override of the torque is not what the
+    // load-case error is about: the file's line of the load cases is named.
+    let dir = std::env::temp_dir().join(format!("gearopt-physical-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("torque.toml");
+    let edited = src.replace(
+        "backlash_um = [76.2, 200.0]  #",
+        "torque_nm = [60.0, 120.0]  #",
+    );
+    assert_ne!(
+        edited, src,
+        "the design variable line is where the test expects it"
+    );
+    std::fs::write(&f, edited).unwrap();
+    let err = load_problem(&f, &["gear.torque_nm=70".to_string()])
+        .expect_err("load cases with a torque variable")
+        .to_string();
+    assert!(
+        !err.contains("--set gear.torque_nm")
+            && err.contains("gear.load_cases_nm")
+            && err.contains("line 81"),
+        "{err}"
+    );
     let (lo, _) = scan(&[]);
     close(lo, 76.2, "the variable's bounds");
     let (lo, hi) = scan(&["design.variables.backlash_um=[90.0, 150.0]"]);

@@ -489,9 +489,10 @@ fn tolerances(d: &DesignSection, physical: Option<&Physical>) -> Result<Toleranc
             .collect();
         if !cases.is_empty() && !t.scatter.iter().any(|(q, _)| *q == Param::Fpm) {
             // Named here: the cases would otherwise be refused under a key the file lacks.
-            if let Some(v) = ["torque_nm", "fpm"]
-                .into_iter()
-                .find(|v| d.variables.contains_key(*v))
+            if let Some(v) = d
+                .variables
+                .keys()
+                .find(|k| *k == "torque_nm" || Param::parse(k) == Some(Param::Fpm))
             {
                 return Err(RangeError {
                     key: "gear.load_cases_nm".into(),

@@ -293,11 +293,23 @@ pub fn parse_problem(
 
 /// Whether `text` contains `word` as a whole word (letters, digits and `_` delimit it).
 fn mentions(text: &str, word: &str) -> bool {
+    mentions_after(text, word, |c| c.is_alphanumeric() || c == '_')
+}
+
+/// Whether `text` names key `key` of `section`: as `section.key`, or bare (not the last part of
+/// another section's dotted key: `design.variables.torque_nm` is not `gear`'s `torque_nm`).
+fn mentions_key(text: &str, section: &str, key: &str) -> bool {
+    mentions(text, &format!("{section}.{key}"))
+        || mentions_after(text, key, |c| c.is_alphanumeric() || c == '_' || c == '.')
+}
+
+/// `word` in `text`, preceded by no character `joins` accepts and followed by no word character.
+fn mentions_after(text: &str, word: &str, joins: impl Fn(char) -> bool) -> bool {
     let is_word = |c: char| c.is_alphanumeric() || c == '_';
     text.match_indices(word).any(|(i, _)| {
         let before = text[..i].chars().next_back();
         let after = text[i + word.len()..].chars().next();
-        !before.is_some_and(is_word) && !after.is_some_and(is_word)
+        !before.is_some_and(&joins) && !after.is_some_and(is_word)
     })
 }
 
@@ -330,7 +342,7 @@ fn attribute(e: ProblemError, src: &str, file: &str, overrides: &[Override]) -> 
             || (from_gear && o.key.starts_with("gear."))
             || o.key
                 .rsplit_once('.')
-                .is_some_and(|(s, k)| s == section && mentions(&message, k))
+                .is_some_and(|(s, k)| s == section && mentions_key(&message, s, k))
     });
     if let Some(o) = conflicting {
         return ProblemError::Override {
@@ -419,8 +431,19 @@ pub fn equivalent_model_file(src: &str, problem: &Problem) -> Option<String> {
         t.insert("tolerances".into(), toml::Value::Table(tol));
     }
     let rest = toml::to_string(&doc).ok()?;
+    // Without [gear] the file has no minimum backlash: say what it was where a scan would miss
+    // it (b not a design variable, whose bounds carry it otherwise).
+    let floor = match (phys.backlash_floor(), problem.design_settings().b_bounds()) {
+        (Some(f), None) => format!(
+            "# The pair's smallest backlash gear.backlash_min_um = {} µm is b = {:.5}: this file \
+             does not carry it (scan from it with `safe-range --b-range`).\n",
+            crate::check::shown(f.um),
+            f.b
+        ),
+        _ => String::new(),
+    };
     Some(format!(
-        "# {} in non-dimensional form, written by `gearopt convert` (docs/model.md §11).\n{}\n{}",
+        "# {} in non-dimensional form, written by `gearopt convert` (docs/model.md §11).\n{floor}{}\n{}",
         problem.name,
         phys.conversion.model_toml(),
         rest

@@ -230,10 +230,9 @@ impl BacklashFloor {
             allowed: if in_um {
                 format!("a lower bound >= gear.backlash_min_um = {um} µm")
             } else {
-                format!(
-                    "a lower bound >= {:.5} (b of gear.backlash_min_um = {um} µm)",
-                    self.b
-                )
+                // Rounded up (past the accepted rounding), so that the bound shown is accepted.
+                let shown = (self.b * (1.0 - 1e-9) * 1e5).ceil() / 1e5;
+                format!("a lower bound >= {shown:.5} (b of gear.backlash_min_um = {um} µm)")
             },
             reason: "the range reaches below the stated minimum backlash".into(),
         })
@@ -316,7 +315,7 @@ impl DesignConfig {
 
     /// The backlash range scanned by the safe ranges and the pictures (docs/model.md §12): the
     /// bounds of design variable b, else 0.1 … 2.0 (b/2 … 2b for a b outside it), starting no
-    /// lower than the pair's smallest backlash.
+    /// lower than the pair's smallest backlash and reaching at least twice it.
     pub fn b_scan(&self, b: f64) -> (f64, f64) {
         if let Some(r) = self.b_bounds() {
             return r;
@@ -327,8 +326,8 @@ impl DesignConfig {
             (0.5 * b, 2.0 * b)
         };
         match self.backlash_floor {
-            Some(f) if f.b >= hi => (f.b, 2.0 * f.b),
-            Some(f) => (lo.max(f.b), hi),
+            // At least up to twice the floor: a floor near the default end leaves a real scan.
+            Some(f) => (lo.max(f.b), hi.max(2.0 * f.b)),
             None => (lo, hi),
         }
     }
@@ -432,8 +431,8 @@ impl DesignConfig {
 mod tests {
     use super::*;
 
-    /// The default scan and its floor (docs/model.md §11.6): raised to the floor, or doubled
-    /// from it when the floor lies at or above the default end; a b outside 0.1 … 2 scans b/2 … 2b.
+    /// The default scan and its floor (docs/model.md §11.6): from no lower than the floor, to
+    /// no less than twice it; a b outside 0.1 … 2 scans b/2 … 2b.
     #[test]
     fn the_default_scan_is_raised_to_the_floor() {
         let mut d = DesignConfig::defaults();
@@ -445,6 +444,16 @@ mod tests {
         assert_eq!(d.b_scan(3.0), (2.5, 6.0));
         d.backlash_floor = Some(BacklashFloor { um: 200.0, b: 2.0 });
         assert_eq!(d.b_scan(2.0), (2.0, 4.0));
+        d.backlash_floor = Some(BacklashFloor { um: 199.0, b: 1.99 });
+        assert_eq!(d.b_scan(2.0), (1.99, 3.98));
+        // The bound shown is one that is accepted, also for a floor between two shown digits.
+        let f = BacklashFloor {
+            um: 76.2004,
+            b: 0.762004,
+        };
+        let e = f.check("k", 0.7, 0.7, false).unwrap_err().to_string();
+        assert!(e.contains(">= 0.76201"), "{e}");
+        assert!(f.check("k", 0.76201, 0.76201, false).is_ok());
         let f = BacklashFloor { um: 76.2, b: 0.762 };
         assert!(f.check("k", 0.762, 0.762 * (1.0 - 1e-10), false).is_ok());
         let e = f.check("k", 0.7, 0.7, false).unwrap_err().to_string();
