@@ -654,6 +654,13 @@ fn safe_range_prints_and_writes_intervals() {
     let iv = j["ranges"]["intervals"].as_array().unwrap();
     assert!(!iv.is_empty());
     assert!(iv[0]["lo_bounded_by"].is_string() && iv[0]["hi_end"]["kind"].is_string());
+    // The scan's ends are named for where they come from: here the --b-range given.
+    assert_eq!(iv[0]["lo_end"]["kind"], "design_bound", "{}", iv[0]);
+    assert_eq!(iv[0]["lo_end"]["by"], "scan");
+    assert!(
+        stdout.contains("from: end of the scan b = 0.10000"),
+        "{stdout}"
+    );
     assert!(!j["ranges"]["time_domain"].as_array().unwrap().is_empty());
     // The error names the flag as typed (not the key it sets).
     let (ok, _, err) = run(&["safe-range", p.to_str().unwrap(), "--b-range", "2,1"]);
@@ -661,8 +668,39 @@ fn safe_range_prints_and_writes_intervals() {
         !ok && err.contains("--b-range 2,1") && err.contains("0 < LO < HI"),
         "{err}"
     );
-    // A scan reaching below the pair's minimum backlash is refused before any work.
+    // A scan reaching below the pair's minimum backlash is refused before any work; without b
+    // as a design variable the default scan starts at the minimum, and says so.
     let diff = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    let out = d.join("floor");
+    let (ok, stdout, err) = run(&[
+        "safe-range",
+        diff.to_str().unwrap(),
+        "--set",
+        "design.variables={torque_nm=[60.0, 120.0]}",
+        "--set",
+        "gear.load_cases_nm=[]",
+        "--set",
+        "design.tolerances={}",
+        "--set",
+        "design.verify_points=3",
+        "--grid",
+        "3",
+        "--tol",
+        "1e-2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("safe_range.json")).unwrap())
+            .unwrap();
+    let iv = &j["ranges"]["intervals"][0];
+    assert_eq!(iv["lo_end"]["by"], "minimum_backlash", "{iv}");
+    assert!((iv["lo"].as_f64().unwrap() - 0.762).abs() < 1e-9, "{iv}");
+    assert!(
+        stdout.contains("from: minimum backlash b = 0.76200 (gear.backlash_min_um)"),
+        "{stdout}"
+    );
     let (ok, _, err) = run(&["safe-range", diff.to_str().unwrap(), "--b-range", "0.5,2"]);
     assert!(
         !ok && err.contains("--b-range LO = 0.5") && err.contains("76.2 µm"),

@@ -4,7 +4,7 @@
 //! the search against a brute-force grid.
 
 mod common;
-use gearopt::design::safe_range::{End, RangeProblem};
+use gearopt::design::safe_range::{Bound, End, RangeProblem};
 use gearopt::design::safety::{judge, Constraint};
 use gearopt::design::scenarios::{scenarios, Scenario};
 use gearopt::design::search::Evaluator;
@@ -149,6 +149,7 @@ fn paper_safe_range_agrees_with_time_integration_and_the_first_order_range_is_an
         form: Form::Df,
         scenarios: vec![Scenario::nominal()],
         range: (0.1, 2.0),
+        bounds: (Bound::DesignVariable, Bound::DesignVariable),
         grid: 41,
         tol: 1e-4,
         b_tolerance: 0.0,

@@ -3,6 +3,7 @@
 //! physical columns and axes in the outputs.
 
 use gearopt::config::{equivalent_model_file, load_problem, parse_problem, Problem};
+use gearopt::design::safe_range::Bound;
 use gearopt::design::{decide, Proposal};
 use gearopt::map::domain_map;
 use gearopt::model::Param;
@@ -188,6 +189,26 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
             && err.contains("line 81"),
         "{err}"
     );
+    // Where the scan's ends come from, as the safe ranges name them.
+    let ends = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let d = load_problem(&path, &sets).unwrap().design_settings();
+        let b = load_problem(&path, &sets).unwrap().model.b;
+        d.scan_bounds(d.b_scan(b))
+    };
+    assert_eq!(
+        ends(&[torque_only, "gear.load_cases_nm=[]"]),
+        (Bound::MinimumBacklash, Bound::Scan)
+    );
+    assert_eq!(
+        ends(&[
+            torque_only,
+            "gear.load_cases_nm=[]",
+            "gear.backlash_min_um=5.0"
+        ]),
+        (Bound::Scan, Bound::Scan)
+    );
+    assert_eq!(ends(&[]), (Bound::DesignVariable, Bound::DesignVariable));
     let (lo, _) = scan(&[]);
     close(lo, 76.2, "the variable's bounds");
     let (lo, hi) = scan(&["design.variables.backlash_um=[90.0, 150.0]"]);

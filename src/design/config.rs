@@ -3,6 +3,7 @@
 //! "safe", the scatter the design must survive, and the settings of the search, the decision
 //! and the verification.
 
+use super::safe_range::Bound;
 use crate::check::{check_count, check_ordered, check_range as c, RangeError};
 use crate::hbm::Form;
 use crate::model::{Model, Param};
@@ -330,6 +331,19 @@ impl DesignConfig {
             Some(f) => (lo.max(f.b), hi.max(2.0 * f.b)),
             None => (lo, hi),
         }
+    }
+
+    /// Where the ends of a scanned backlash range come from: the bounds of design variable b,
+    /// the pair's smallest backlash (the default scan raised to it), or the scan's own ends.
+    pub fn scan_bounds(&self, range: (f64, f64)) -> (Bound, Bound) {
+        if self.b_bounds() == Some(range) {
+            return (Bound::DesignVariable, Bound::DesignVariable);
+        }
+        let lo = match self.backlash_floor {
+            Some(f) if f.b == range.0 => Bound::MinimumBacklash,
+            _ => Bound::Scan,
+        };
+        (lo, Bound::Scan)
     }
 
     /// Range checks; errors name the problem-file key.

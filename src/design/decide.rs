@@ -66,6 +66,7 @@ pub fn decide(p: &Proposal, sweep: &SweepConfig, band: &Band, d: &DesignConfig) 
         form,
         scenarios: scenarios(&d.tolerances, p.model),
         range: p.b_range,
+        bounds: d.scan_bounds(p.b_range),
         grid: d.safe_grid,
         tol: d.safe_tol,
         b_tolerance: d.tolerances.b,

@@ -12,12 +12,24 @@ use crate::model::{Model, Param};
 use rayon::prelude::*;
 use serde::Serialize;
 
+/// Where an end of the scanned backlash range comes from (docs/model.md §12).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bound {
+    /// A bound of design variable b.
+    DesignVariable,
+    /// The pair's smallest backlash, `gear.backlash_min_um` (docs/model.md §11.6).
+    MinimumBacklash,
+    /// The end of a scan given or by default (b is not a design variable).
+    Scan,
+}
+
 /// What bounds a safe interval at one end.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum End {
-    /// The end of the scanned range (a design bound; the set may extend beyond it).
-    DesignBound { b: f64 },
+    /// The end of the scanned range (`by` says which; the set may extend beyond it).
+    DesignBound { b: f64, by: Bound },
     /// Beyond this end the design is unsafe: in `scenario`, at `b_outside` (within the
     /// bisection tolerance), these constraints are violated.
     Unsafe {
@@ -34,11 +46,18 @@ impl End {
         matches!(self, End::DesignBound { .. })
     }
 
-    /// "design bound b = 0.10000" / "fold_margin_min (…) in scenario nominal at b = 0.25000":
+    /// "design bound b = 0.10000" (or "minimum backlash …", "end of the scan …") /
+    /// "fold_margin_min (…) in scenario nominal at b = 0.25000":
     /// text for people, b to five decimals (a bound converted from µm is not exactly 0.1).
     pub fn describe(&self) -> String {
         match self {
-            End::DesignBound { b } => format!("design bound b = {b:.5}"),
+            End::DesignBound { b, by } => match by {
+                Bound::DesignVariable => format!("design bound b = {b:.5}"),
+                Bound::MinimumBacklash => {
+                    format!("minimum backlash b = {b:.5} (gear.backlash_min_um)")
+                }
+                Bound::Scan => format!("end of the scan b = {b:.5}"),
+            },
             End::Unsafe {
                 scenario_name,
                 b_outside,
@@ -174,6 +193,8 @@ pub struct RangeProblem<'a> {
     pub form: Form,
     pub scenarios: Vec<Scenario>,
     pub range: (f64, f64),
+    /// Where the two ends of `range` come from.
+    pub bounds: (Bound, Bound),
     pub grid: usize,
     pub tol: f64,
     pub b_tolerance: f64,
@@ -208,8 +229,14 @@ impl RangeProblem<'_> {
         let mut set = vec![SafeInterval {
             lo: self.range.0,
             hi: self.range.1,
-            lo_end: End::DesignBound { b: self.range.0 },
-            hi_end: End::DesignBound { b: self.range.1 },
+            lo_end: End::DesignBound {
+                b: self.range.0,
+                by: self.bounds.0,
+            },
+            hi_end: End::DesignBound {
+                b: self.range.1,
+                by: self.bounds.1,
+            },
             min_contact_margin: f64::INFINITY,
             min_fold_margin: f64::INFINITY,
             max_peak_amp: f64::NEG_INFINITY,
