@@ -270,7 +270,7 @@ pub struct DesignConfig {
     pub tolerances: Tolerances,
     /// Time-integration settings of the checks (problem-file section `[simulate]`).
     pub time: SteadySettings,
-    /// The pair's smallest backlash, when it states one: the default scan starts there.
+    /// The pair's smallest backlash, when it states one: the default scan starts no lower.
     #[serde(skip)]
     pub backlash_floor: Option<BacklashFloor>,
 }
