@@ -191,6 +191,15 @@ fn run(args: &[&str]) -> (bool, String, String) {
     )
 }
 
+/// The command fails, without a panic, with every part in its error.
+fn refused(args: &[&str], parts: &[&str]) {
+    let (ok, _, err) = run(args);
+    assert!(!ok, "{args:?} ran: {err}");
+    for part in parts {
+        assert!(err.contains(part), "`{part}` missing from: {err}");
+    }
+}
+
 #[test]
 fn map_rejects_bad_parameters_and_ranges() {
     let p = paper_path();
@@ -671,29 +680,37 @@ fn safe_range_prints_and_writes_intervals() {
     // A scan reaching below the pair's minimum backlash is refused before any work; without b
     // as a design variable the default scan starts at the minimum, and says so.
     let diff = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
-    let out = d.join("floor");
-    let (ok, stdout, err) = run(&[
-        "safe-range",
-        diff.to_str().unwrap(),
-        "--set",
-        "design.variables={torque_nm=[60.0, 120.0]}",
-        "--set",
-        "gear.load_cases_nm=[]",
-        "--set",
-        "design.tolerances={}",
-        "--set",
-        "design.verify_points=3",
-        "--grid",
-        "3",
-        "--tol",
-        "1e-2",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
-    let j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("safe_range.json")).unwrap())
-            .unwrap();
+    // A small safe-range of the differential with the given flags: its stdout and JSON.
+    let small = |name: &str, flags: &[&str]| {
+        let out = d.join(name);
+        let mut args = vec!["safe-range", diff.to_str().unwrap()];
+        args.extend_from_slice(flags);
+        args.extend_from_slice(&[
+            "--set",
+            "gear.load_cases_nm=[]",
+            "--set",
+            "design.tolerances={}",
+            "--set",
+            "design.verify_points=3",
+            "--grid",
+            "3",
+            "--tol",
+            "1e-2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let (ok, stdout, err) = run(&args);
+        assert!(ok, "{err}");
+        let text = std::fs::read_to_string(out.join("safe_range.json")).unwrap();
+        (
+            stdout,
+            serde_json::from_str::<serde_json::Value>(&text).unwrap(),
+        )
+    };
+    let (stdout, j) = small(
+        "floor",
+        &["--set", "design.variables={torque_nm=[60.0, 120.0]}"],
+    );
     let iv = &j["ranges"]["intervals"][0];
     assert_eq!(iv["lo_end"]["by"], "minimum_backlash", "{iv}");
     assert!((iv["lo"].as_f64().unwrap() - 0.762).abs() < 1e-9, "{iv}");
@@ -701,10 +718,27 @@ fn safe_range_prints_and_writes_intervals() {
         stdout.contains("from: minimum backlash b = 0.76200 (gear.backlash_min_um)"),
         "{stdout}"
     );
-    let (ok, _, err) = run(&["safe-range", diff.to_str().unwrap(), "--b-range", "0.5,2"]);
+    // The scan in µm, the pair's measure: its b range is the µm range converted (b_c = 100 µm
+    // per unit of b here); below the minimum, or with --b-range, refused.
+    let (_, j) = small("um", &["--backlash-um", "80,150"]);
+    let r = &j["ranges"]["b_range"];
     assert!(
-        !ok && err.contains("--b-range LO = 0.5") && err.contains("76.2 µm"),
-        "{err}"
+        (r[0].as_f64().unwrap() - 0.8).abs() < 1e-9 && (r[1].as_f64().unwrap() - 1.5).abs() < 1e-9,
+        "{r}"
+    );
+    let diff = diff.to_str().unwrap();
+    let um = ["--backlash-um", "50,200"];
+    refused(
+        &["safe-range", diff, um[0], um[1]],
+        &["--backlash-um = 50", "76.2 µm"],
+    );
+    refused(
+        &["safe-range", p.to_str().unwrap(), um[0], um[1]],
+        &["needs the pair's conversion"],
+    );
+    refused(
+        &["safe-range", diff, "--b-range", "0.5,2"],
+        &["--b-range = 0.5", "76.2 µm"],
     );
     // Negative numbers reach the range check (not clap's "unexpected argument").
     for (flag, v) in [("--tol", "-1"), ("--grid", "-5")] {

@@ -209,6 +209,24 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
         (Bound::Scan, Bound::Scan)
     );
     assert_eq!(ends(&[]), (Bound::DesignVariable, Bound::DesignVariable));
+    // A range in µm as b: the same µm back, refused below the minimum, reversed, or without a
+    // pair to convert it.
+    let p = load_problem(&path, &[]).unwrap();
+    let s = &p.physical.as_ref().unwrap().conversion.scales;
+    let (b_lo, b_hi) = p.b_range_of_um("k", 80.0, 150.0).unwrap();
+    close(s.backlash_um_of_b(b_lo), 80.0, "80 µm");
+    close(s.backlash_um_of_b(b_hi), 150.0, "150 µm");
+    let e = p.b_range_of_um("k", 50.0, 150.0).unwrap_err().to_string();
+    assert!(e.contains("k = 50") && e.contains("76.2 µm"), "{e}");
+    let e = p.b_range_of_um("k", 150.0, 80.0).unwrap_err().to_string();
+    assert!(e.contains("reversed"), "{e}");
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/paper.toml");
+    let e = load_problem(&paper, &[])
+        .unwrap()
+        .b_range_of_um("k", 80.0, 150.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("needs the pair's conversion"), "{e}");
     let (lo, _) = scan(&[]);
     close(lo, 76.2, "the variable's bounds");
     let (lo, hi) = scan(&["design.variables.backlash_um=[90.0, 150.0]"]);

@@ -399,6 +399,40 @@ fn a_physical_study_reports_micrometres_newton_metres_and_rpm() {
             && err.contains("76.2 µm"),
         "{err}"
     );
+    // The range in µm: converted per case, refused below the minimum and beside b_range.
+    let um = |extra: &str| {
+        std::fs::write(
+            &g,
+            format!(
+                "[study]\nbase = \"{}\"\nanalyses = [\"safe_range\"]\n\
+                 set = [\"design.tolerances={{}}\", \"design.verify_points=3\"]\n\
+                 [grid]\n\"gear.torque_nm\" = [60.0]\n[safe_range]\ngrid = 3\ntol = 1e-2\n{extra}",
+                base.display()
+            ),
+        )
+        .unwrap();
+        Study::load(&g)
+    };
+    let err = um("backlash_um = [50.0, 200.0]\n")
+        .expect_err("below")
+        .to_string();
+    assert!(
+        err.contains("safe_range.backlash_um = 50") && err.contains("76.2 µm"),
+        "{err}"
+    );
+    let err = um("backlash_um = [80.0, 200.0]\nb_range = [0.8, 2.0]\n")
+        .expect_err("both")
+        .to_string();
+    assert!(err.contains("not both"), "{err}");
+    let study = um("backlash_um = [80.0, 150.0]\n").unwrap();
+    let rec = run_case(&study, &study.cases[0]);
+    assert_eq!(rec.status, CaseStatus::Ok, "{:?}", rec.error);
+    let range = &rec.result["safe_range"]["ranges"]["range"];
+    assert!(
+        (range[0].as_f64().unwrap() - 0.8).abs() < 1e-9
+            && (range[1].as_f64().unwrap() - 1.5).abs() < 1e-9,
+        "{range}"
+    );
 }
 
 /// The table's columns are unique whatever the analyses (the optimise status is not the case

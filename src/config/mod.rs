@@ -206,6 +206,37 @@ impl Problem {
         })
     }
 
+    /// A backlash range in µm, the pair's measure (that of `gear.backlash_um`), as b: ordered,
+    /// positive, no lower than the pair's minimum and inside the model's range of b (docs/model.md
+    /// §11.6). Errors name `key`; a problem without `[gear]` has no µm to convert.
+    pub fn b_range_of_um(&self, key: &str, lo: f64, hi: f64) -> Result<(f64, f64), RangeError> {
+        let p = self.physical.as_ref().ok_or_else(|| RangeError {
+            key: key.into(),
+            value: f64::NAN,
+            allowed: "a physical pair (a [gear] section); otherwise give the range as b".into(),
+            reason: "backlash in µm needs the pair's conversion".into(),
+        })?;
+        crate::check::check_range(key, lo, |v| v > 0.0, "LO > 0 µm")?;
+        crate::check::check_ordered(key, lo, hi, true)?;
+        let s = &p.conversion.scales;
+        let (b_lo, b_hi) = (s.b_of_backlash_um(lo), s.b_of_backlash_um(hi));
+        if let Some(f) = p.backlash_floor() {
+            f.check(key, lo, b_lo, true)?;
+        }
+        for (um, b) in [(lo, b_lo), (hi, b_hi)] {
+            self.model
+                .with(crate::model::Param::B, b)
+                .validate()
+                .map_err(|e| RangeError {
+                    key: key.into(),
+                    value: um,
+                    allowed: format!("µm of a valid b ({})", e.allowed),
+                    reason: format!("b = {} is invalid: {}", crate::check::shown(b), e.reason),
+                })?;
+        }
+        Ok((b_lo, b_hi))
+    }
+
     /// The `[operating]` band, checked to lie inside the swept range (the design commands need
     /// both; docs/model.md §12); an error names the `--set`, flag or file line responsible.
     pub fn band(&self) -> Result<Band, ProblemError> {

@@ -51,6 +51,9 @@ pub struct SafeRangeOptions {
     /// Backlash range scanned [default: the design bounds of b, else 0.1, 2.0 from no lower than
     /// gear.backlash_min_um]; not below that minimum.
     pub b_range: Option<[f64; 2]>,
+    /// The same range in µm, the measure of gear.backlash_um, converted per case (a physical
+    /// base only; instead of `b_range`).
+    pub backlash_um: Option<[f64; 2]>,
     /// Scan points and bisection tolerance [default: design.safe_grid, design.safe_tol].
     pub grid: Option<usize>,
     pub tol: Option<f64>,
@@ -498,6 +501,16 @@ impl Study {
                     f.check("safe_range.b_range", lo, lo, false)
                         .map_err(|e| format!("case {} ({}): {e}", c.index, c.describe()))?;
                 }
+            }
+        }
+        if let Some([lo, hi]) = self.safe_range.backlash_um {
+            if self.safe_range.b_range.is_some() {
+                return Err("safe_range: give b_range or backlash_um, not both".into());
+            }
+            for c in &self.cases {
+                c.problem
+                    .b_range_of_um("safe_range.backlash_um", lo, hi)
+                    .map_err(|e| format!("case {} ({}): {e}", c.index, c.describe()))?;
             }
         }
         if let Some(g) = self.safe_range.grid {

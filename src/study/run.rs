@@ -200,9 +200,13 @@ fn safe_range_case(
     let p = &case.problem;
     let band = band_of(case)?;
     let d = design_of(study, case);
-    let range = match study.safe_range.b_range {
-        Some([lo, hi]) => (lo, hi),
-        None => d.b_scan(p.model.b),
+    let range = match (study.safe_range.b_range, study.safe_range.backlash_um) {
+        (Some([lo, hi]), _) => (lo, hi),
+        // Checked for every case when the study was loaded.
+        (None, Some([lo, hi])) => p
+            .b_range_of_um("safe_range.backlash_um", lo, hi)
+            .map_err(|e| e.to_string())?,
+        (None, None) => d.b_scan(p.model.b),
     };
     let proposal = Proposal {
         model: &p.model,

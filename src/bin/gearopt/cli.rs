@@ -190,15 +190,26 @@ pub fn count_flag(flag: &str, n: usize, key: &str) -> Override {
 
 /// `LO,HI` typed as `flag`, as an override of the `[lo, hi]` key `key`.
 pub fn range_flag(flag: &str, typed: &str, key: &str) -> Result<Override> {
-    let nums: Option<Vec<f64>> = typed.split(',').map(|p| p.trim().parse().ok()).collect();
-    match nums {
-        Some(n) if n.len() == 2 && n.iter().all(|x| x.is_finite()) => Ok(Override::flag(
+    match two_numbers(typed) {
+        Some((lo, hi)) => Ok(Override::flag(
             flag,
             typed,
             key,
-            toml::Value::Array(vec![n[0].into(), n[1].into()]),
+            toml::Value::Array(vec![lo.into(), hi.into()]),
         )),
-        _ => anyhow::bail!("{flag} {typed}: expected two finite numbers LO,HI (e.g. 0.1,2.0)"),
+        None => anyhow::bail!("{flag} {typed}: expected two finite numbers LO,HI (e.g. 0.1,2.0)"),
+    }
+}
+
+/// `LO,HI` as two finite numbers.
+pub fn two_numbers(typed: &str) -> Option<(f64, f64)> {
+    let n: Vec<f64> = typed
+        .split(',')
+        .map(|p| p.trim().parse().ok())
+        .collect::<Option<_>>()?;
+    match n[..] {
+        [lo, hi] if lo.is_finite() && hi.is_finite() => Some((lo, hi)),
+        _ => None,
     }
 }
 

@@ -1,7 +1,7 @@
 //! `gearopt optimise` and `gearopt safe-range`: design of backlash and load for a safe
 //! operating band.
 
-use crate::cli::{load, out_dir, range_flag, ProblemArgs};
+use crate::cli::{load, out_dir, range_flag, two_numbers, ProblemArgs};
 use anyhow::{bail, Result};
 use clap::Args;
 use gearopt::config::Override;
@@ -35,6 +35,15 @@ pub struct SafeRangeArgs {
     /// starting no lower than gear.backlash_min_um]; a range below that minimum is refused.
     #[arg(long = "b-range", value_name = "LO,HI", allow_hyphen_values = true)]
     pub b_range: Option<String>,
+    /// Backlash range to scan in µm, the measure of gear.backlash_um (a [gear] problem only;
+    /// instead of --b-range); not below gear.backlash_min_um.
+    #[arg(
+        long = "backlash-um",
+        value_name = "LO,HI",
+        allow_hyphen_values = true,
+        conflicts_with = "b_range"
+    )]
+    pub backlash_um: Option<String>,
     /// Scan points (overrides design.safe_grid).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub grid: Option<usize>,
@@ -54,9 +63,8 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
         ));
     }
     if let Some(r) = &a.b_range {
-        let ends: Vec<Option<f64>> = r.split(',').map(|x| x.trim().parse().ok()).collect();
-        match ends[..] {
-            [Some(lo), Some(hi)] if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi => {}
+        match two_numbers(r) {
+            Some((lo, hi)) if 0.0 < lo && lo < hi => {}
             _ => bail!("--b-range {r}: must be LO,HI with 0 < LO < HI (finite numbers)"),
         }
         extra.push(range_flag("--b-range", r, "map.y_range")?);
@@ -81,11 +89,21 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
     let range = match (&a.b_range, &problem.map) {
         (Some(_), Some(m)) => {
             if let Some(f) = d.backlash_floor {
-                f.check("--b-range LO", m.y_range.0, m.y_range.0, false)?;
+                f.check("--b-range", m.y_range.0, m.y_range.0, false)?;
             }
             m.y_range
         }
-        _ => d.b_scan(problem.model.b),
+        _ => match &a.backlash_um {
+            Some(r) => {
+                let Some((lo, hi)) = two_numbers(r) else {
+                    bail!("--backlash-um {r}: must be LO,HI in µm (two finite numbers)");
+                };
+                problem
+                    .b_range_of_um("--backlash-um", lo, hi)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?
+            }
+            None => d.b_scan(problem.model.b),
+        },
     };
     let dir = out_dir(&a.problem, &problem)?;
     let bar = spinner(a.problem.quiet, "safe-range");
