@@ -59,6 +59,20 @@ pub struct SafeRangeOptions {
     pub tol: Option<f64>,
 }
 
+impl SafeRangeOptions {
+    /// The options' text in the settings hash: without `backlash_um` when it is not given, as
+    /// before it existed, so that a study's case ids (and a resumed run's records) stay theirs.
+    fn hashed_text(&self) -> String {
+        match self.backlash_um {
+            None => format!(
+                "SafeRangeOptions {{ b_range: {:?}, grid: {:?}, tol: {:?} }}",
+                self.b_range, self.grid, self.tol
+            ),
+            Some(_) => format!("{self:?}"),
+        }
+    }
+}
+
 /// Options of the optimise analysis (`[optimise]`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -334,8 +348,10 @@ impl Study {
             k
         };
         let settings = format!(
-            "{base_src}\u{1}{:?}\u{1}{analyses:?}\u{1}{:?}\u{1}{:?}",
-            f.study.set, f.safe_range, f.optimise
+            "{base_src}\u{1}{:?}\u{1}{analyses:?}\u{1}{}\u{1}{:?}",
+            f.study.set,
+            f.safe_range.hashed_text(),
+            f.optimise
         );
         let settings_hash = stable_hash(&settings);
         let sets = f
@@ -589,5 +605,29 @@ impl Shard {
     /// The shard's output folder inside a study folder.
     pub fn folder(&self) -> String {
         format!("shard-{}-of-{}", self.k, self.n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SafeRangeOptions;
+
+    /// Without `backlash_um` the hashed text is the derived text of the options before the
+    /// field existed (b_range, grid, tol), so case ids do not change; with it, it is hashed.
+    #[test]
+    fn the_hashed_options_keep_their_text_without_backlash_um() {
+        let mut o = SafeRangeOptions {
+            b_range: Some([0.1, 2.0]),
+            grid: Some(21),
+            ..Default::default()
+        };
+        let derived = format!("{o:?}").replace(", backlash_um: None", "");
+        assert_eq!(o.hashed_text(), derived);
+        assert_eq!(
+            derived,
+            "SafeRangeOptions { b_range: Some([0.1, 2.0]), grid: Some(21), tol: None }"
+        );
+        o.backlash_um = Some([80.0, 150.0]);
+        assert!(o.hashed_text().contains("backlash_um: Some([80.0, 150.0])"));
     }
 }
