@@ -34,6 +34,16 @@ fn close(a: f64, b: f64, what: &str) {
     );
 }
 
+/// `problems/differential.toml` with `--set` strings applied.
+fn differential(sets: &[&str]) -> Result<Problem, gearopt::config::ProblemError> {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    load_problem(&differential_path(), &sets)
+}
+
+fn differential_path() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml")
+}
+
 #[test]
 fn the_converted_problem_is_the_same_problem() {
     let (p, n) = both(&[]);
@@ -75,11 +85,7 @@ fn the_converted_problem_is_the_same_problem() {
 /// minimum itself is allowed, and without the minimum the same range loads.
 #[test]
 fn a_design_range_below_the_minimum_backlash_is_refused() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
-    let load = |sets: &[&str]| {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        load_problem(&path, &sets)
-    };
+    let load = differential;
     let err = load(&["design.variables.backlash_um=[50.0, 200.0]"])
         .expect_err("50 µm is below the minimum")
         .to_string();
@@ -115,10 +121,9 @@ fn a_design_range_below_the_minimum_backlash_is_refused() {
 /// variable the scan is its bounds.
 #[test]
 fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");
+    let path = differential_path();
     let scan = |sets: &[&str]| {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let p = load_problem(&path, &sets).expect("differential.toml loads");
+        let p = differential(sets).expect("differential.toml loads");
         let s = p.physical.as_ref().unwrap().conversion.scales.clone();
         let (lo, hi) = p.design_settings().b_scan(p.model.b);
         (s.backlash_um_of_b(lo), hi)
@@ -126,8 +131,7 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
     let torque_only = "design.variables={torque_nm=[60.0, 120.0]}";
     // The file's load cases and a load chosen by the design exclude each other: the error
     // names the [gear] key (with its line) and the override that made the load a variable.
-    let sets = vec![torque_only.to_string()];
-    let err = load_problem(&path, &sets)
+    let err = differential(&[torque_only])
         .expect_err("load cases")
         .to_string();
     for part in [
@@ -155,11 +159,7 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
     ]);
     close(lo, 10.0, "the default start above a small minimum");
     // The converted file has no [gear]: its header states the minimum as b.
-    let p = load_problem(
-        &path,
-        &[torque_only.to_string(), "gear.load_cases_nm=[]".to_string()],
-    )
-    .unwrap();
+    let p = differential(&[torque_only, "gear.load_cases_nm=[]"]).unwrap();
     let src = std::fs::read_to_string(&path).unwrap();
     let text = equivalent_model_file(&src, &p).unwrap();
     assert!(
@@ -191,10 +191,9 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
     );
     // Where the scan's ends come from, as the safe ranges name them.
     let ends = |sets: &[&str]| {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let d = load_problem(&path, &sets).unwrap().design_settings();
-        let b = load_problem(&path, &sets).unwrap().model.b;
-        d.scan_bounds(d.b_scan(b))
+        let p = differential(sets).unwrap();
+        let d = p.design_settings();
+        d.scan_bounds(d.b_scan(p.model.b))
     };
     assert_eq!(
         ends(&[torque_only, "gear.load_cases_nm=[]"]),
@@ -211,7 +210,7 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
     assert_eq!(ends(&[]), (Bound::DesignVariable, Bound::DesignVariable));
     // A range in µm as b: the same µm back, refused below the minimum, reversed, or without a
     // pair to convert it.
-    let p = load_problem(&path, &[]).unwrap();
+    let p = differential(&[]).unwrap();
     let s = &p.physical.as_ref().unwrap().conversion.scales;
     let (b_lo, b_hi) = p.b_range_of_um("k", 80.0, 150.0).unwrap();
     close(s.backlash_um_of_b(b_lo), 80.0, "80 µm");
