@@ -677,6 +677,11 @@ fn safe_range_prints_and_writes_intervals() {
         !ok && err.contains("--b-range 2,1") && err.contains("0 < LO < HI"),
         "{err}"
     );
+    let (ok, _, err) = run(&["safe-range", p.to_str().unwrap(), "--b-range", "0.5,2e6"]);
+    assert!(
+        !ok && err.contains("--b-range = 2000000") && err.contains("a valid b"),
+        "{err}"
+    );
     // A scan reaching below the pair's minimum backlash is refused before any work; without b
     // as a design variable the default scan starts at the minimum, and says so.
     let diff = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/differential.toml");

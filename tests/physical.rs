@@ -226,6 +226,26 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("needs the pair's conversion"), "{e}");
+    // The same rule for a range given as b: the minimum as b, the order, and each end a valid b
+    // (1e6 is the largest magnitude the model takes), naming the key and the value typed.
+    let f = p.physical.as_ref().unwrap().backlash_floor().unwrap();
+    assert_eq!(p.b_range("k", f.b, 2.0).unwrap(), (f.b, 2.0));
+    let e = p.b_range("k", 0.5, 2.0).unwrap_err().to_string();
+    assert!(e.contains("k = 0.5") && e.contains("76.2 µm"), "{e}");
+    let e = p.b_range("k", 2.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("reversed"), "{e}");
+    let e = p.b_range("k", 1.0, 2e6).unwrap_err().to_string();
+    assert!(e.contains("k = 2000000") && e.contains("a valid b"), "{e}");
+    let e = p.b_range_of_um("k", 80.0, 1e12).unwrap_err().to_string();
+    assert!(
+        e.contains("k = 1000000000000") && e.contains("µm of a valid b"),
+        "{e}"
+    );
+    // Without a pair there is no minimum, but the order and the values are checked alike.
+    let q = load_problem(&paper, &[]).unwrap();
+    assert_eq!(q.b_range("k", 0.01, 0.02).unwrap(), (0.01, 0.02));
+    let e = q.b_range("k", 0.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("0 < LO < HI"), "{e}");
     let (lo, _) = scan(&[]);
     close(lo, 76.2, "the variable's bounds");
     let (lo, hi) = scan(&["design.variables.backlash_um=[90.0, 150.0]"]);

@@ -381,25 +381,8 @@ fn a_physical_study_reports_micrometres_newton_metres_and_rpm() {
         m("peak_rpm")
     );
     assert!((m("peak_amp_um") - s.length_scale_um * m("peak_amp")).abs() < 1e-9);
-    // A scan of the study reaching below the pair's minimum backlash is refused at load.
+    // The study with the given `[safe_range]` scan, loaded.
     let g = d.join("low.toml");
-    std::fs::write(
-        &g,
-        format!(
-            "[study]\nbase = \"{}\"\nanalyses = [\"safe_range\"]\n\
-             [grid]\n\"gear.torque_nm\" = [60.0]\n[safe_range]\nb_range = [0.5, 2.0]\n",
-            base.display()
-        ),
-    )
-    .unwrap();
-    let err = Study::load(&g).expect_err("below 76.2 µm").to_string();
-    assert!(
-        err.contains("case 0 (gear.torque_nm = 60.0)")
-            && err.contains("safe_range.b_range = 0.5")
-            && err.contains("76.2 µm"),
-        "{err}"
-    );
-    // The range in µm: converted per case, refused below the minimum and beside b_range.
     let um = |extra: &str| {
         std::fs::write(
             &g,
@@ -413,17 +396,31 @@ fn a_physical_study_reports_micrometres_newton_metres_and_rpm() {
         .unwrap();
         Study::load(&g)
     };
-    let err = um("backlash_um = [50.0, 200.0]\n")
-        .expect_err("below")
-        .to_string();
-    assert!(
-        err.contains("safe_range.backlash_um = 50") && err.contains("76.2 µm"),
-        "{err}"
+    // Refused at load, the error holding every one of `needles`.
+    let refused = |extra: &str, needles: &[&str]| {
+        let err = um(extra).expect_err(extra).to_string();
+        assert!(needles.iter().all(|n| err.contains(n)), "{extra}: {err}");
+    };
+    // A scan of the study reaching below the pair's minimum backlash, naming case and key.
+    let case = "case 0 (gear.torque_nm = 60.0)";
+    refused(
+        "b_range = [0.5, 2.0]\n",
+        &[case, "safe_range.b_range = 0.5", "76.2 µm"],
     );
-    let err = um("backlash_um = [80.0, 200.0]\nb_range = [0.8, 2.0]\n")
-        .expect_err("both")
-        .to_string();
-    assert!(err.contains("not both"), "{err}");
+    // The b range is checked as a backlash scan of each case: its ends valid values of b.
+    refused(
+        "b_range = [0.8, 2e6]\n",
+        &[case, "safe_range.b_range = 2000000", "a valid b"],
+    );
+    // The range in µm: converted per case, refused below the minimum and beside b_range.
+    refused(
+        "backlash_um = [50.0, 200.0]\n",
+        &["safe_range.backlash_um = 50", "76.2 µm"],
+    );
+    refused(
+        "backlash_um = [80.0, 200.0]\nb_range = [0.8, 2.0]\n",
+        &["not both"],
+    );
     let study = um("backlash_um = [80.0, 150.0]\n").unwrap();
     let rec = run_case(&study, &study.cases[0]);
     assert_eq!(rec.status, CaseStatus::Ok, "{:?}", rec.error);

@@ -206,9 +206,19 @@ impl Problem {
         })
     }
 
-    /// A backlash range in µm, the pair's measure (that of `gear.backlash_um`), as b: ordered,
-    /// positive, no lower than the pair's minimum and inside the model's range of b (docs/model.md
-    /// §11.6). Errors name `key`; a problem without `[gear]` has no µm to convert.
+    /// A backlash range as b for a scan of the design answers (`safe-range --b-range`, a
+    /// study's `safe_range.b_range`): ordered, positive, no lower than the pair's minimum and
+    /// inside the model's range of b at both ends (docs/model.md §11.6). Errors name `key`.
+    pub fn b_range(&self, key: &str, lo: f64, hi: f64) -> Result<(f64, f64), RangeError> {
+        crate::check::check_range(key, lo, |v| v > 0.0, "0 < LO < HI")?;
+        crate::check::check_ordered(key, lo, hi, true)?;
+        self.scan_ends(key, [(lo, lo), (hi, hi)], false)?;
+        Ok((lo, hi))
+    }
+
+    /// A backlash range in µm, the pair's measure (that of `gear.backlash_um`), as b, with the
+    /// checks of [`Self::b_range`] (docs/model.md §11.6). Errors name `key` and the µm typed; a
+    /// problem without `[gear]` has no µm to convert.
     pub fn b_range_of_um(&self, key: &str, lo: f64, hi: f64) -> Result<(f64, f64), RangeError> {
         let p = self.physical.as_ref().ok_or_else(|| RangeError {
             key: key.into(),
@@ -220,21 +230,36 @@ impl Problem {
         crate::check::check_ordered(key, lo, hi, true)?;
         let s = &p.conversion.scales;
         let (b_lo, b_hi) = (s.b_of_backlash_um(lo), s.b_of_backlash_um(hi));
-        if let Some(f) = p.backlash_floor() {
-            f.check(key, lo, b_lo, true)?;
+        self.scan_ends(key, [(lo, b_lo), (hi, b_hi)], true)?;
+        Ok((b_lo, b_hi))
+    }
+
+    /// The ends of a backlash scan, each as typed and as b (lower first): the lower no lower
+    /// than the pair's minimum, both valid values of b. One rule for the ranges in b and in µm.
+    fn scan_ends(&self, key: &str, ends: [(f64, f64); 2], in_um: bool) -> Result<(), RangeError> {
+        if let Some(f) = self.physical.as_ref().and_then(Physical::backlash_floor) {
+            f.check(key, ends[0].0, ends[0].1, in_um)?;
         }
-        for (um, b) in [(lo, b_lo), (hi, b_hi)] {
+        for (typed, b) in ends {
             self.model
                 .with(crate::model::Param::B, b)
                 .validate()
                 .map_err(|e| RangeError {
                     key: key.into(),
-                    value: um,
-                    allowed: format!("µm of a valid b ({})", e.allowed),
-                    reason: format!("b = {} is invalid: {}", crate::check::shown(b), e.reason),
+                    value: typed,
+                    allowed: if in_um {
+                        format!("µm of a valid b ({})", e.allowed)
+                    } else {
+                        format!("a valid b ({})", e.allowed)
+                    },
+                    reason: if in_um {
+                        format!("b = {} is invalid: {}", crate::check::shown(b), e.reason)
+                    } else {
+                        format!("b is invalid: {}", e.reason)
+                    },
                 })?;
         }
-        Ok((b_lo, b_hi))
+        Ok(())
     }
 
     /// The `[operating]` band, checked to lie inside the swept range (the design commands need

@@ -508,15 +508,10 @@ impl Study {
             }
         }
         if let Some([lo, hi]) = self.safe_range.b_range {
-            if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi) {
-                return Err(format!("safe_range.b_range = [{lo}, {hi}]: 0 < lo < hi"));
-            }
             for c in &self.cases {
-                let floor = c.problem.physical.as_ref().and_then(|p| p.backlash_floor());
-                if let Some(f) = floor {
-                    f.check("safe_range.b_range", lo, lo, false)
-                        .map_err(|e| format!("case {} ({}): {e}", c.index, c.describe()))?;
-                }
+                c.problem
+                    .b_range("safe_range.b_range", lo, hi)
+                    .map_err(|e| format!("case {} ({}): {e}", c.index, c.describe()))?;
             }
         }
         if let Some([lo, hi]) = self.safe_range.backlash_um {

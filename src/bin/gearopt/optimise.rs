@@ -1,7 +1,7 @@
 //! `gearopt optimise` and `gearopt safe-range`: design of backlash and load for a safe
 //! operating band.
 
-use crate::cli::{load, out_dir, range_flag, two_numbers, ProblemArgs};
+use crate::cli::{load, out_dir, two_numbers, ProblemArgs};
 use anyhow::{bail, Result};
 use clap::Args;
 use gearopt::config::Override;
@@ -62,15 +62,13 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
             f.into(),
         ));
     }
-    if let Some(r) = &a.b_range {
-        match two_numbers(r) {
-            Some((lo, hi)) if 0.0 < lo && lo < hi => {}
+    let b_range = match &a.b_range {
+        Some(r) => match two_numbers(r) {
+            Some((lo, hi)) if 0.0 < lo && lo < hi => Some((lo, hi)),
             _ => bail!("--b-range {r}: must be LO,HI with 0 < LO < HI (finite numbers)"),
-        }
-        extra.push(range_flag("--b-range", r, "map.y_range")?);
-        // Validated as a b range by the map section's rules.
-        extra.push(Override::flag("--b-range", r, "map.param", "b".into()));
-    }
+        },
+        None => None,
+    };
     let problem = load(&a.problem, extra)?;
     let band = problem.band()?;
     let mut d = problem.design_settings();
@@ -86,24 +84,19 @@ pub fn run_safe_range(a: &SafeRangeArgs) -> Result<i32> {
         }
         d.safe_tol = t;
     }
-    let range = match (&a.b_range, &problem.map) {
-        (Some(_), Some(m)) => {
-            if let Some(f) = d.backlash_floor {
-                f.check("--b-range", m.y_range.0, m.y_range.0, false)?;
-            }
-            m.y_range
+    let range = match (b_range, &a.backlash_um) {
+        (Some((lo, hi)), _) => problem
+            .b_range("--b-range", lo, hi)
+            .map_err(|e| anyhow::anyhow!("{e}"))?,
+        (None, Some(r)) => {
+            let Some((lo, hi)) = two_numbers(r) else {
+                bail!("--backlash-um {r}: must be LO,HI in µm (two finite numbers)");
+            };
+            problem
+                .b_range_of_um("--backlash-um", lo, hi)
+                .map_err(|e| anyhow::anyhow!("{e}"))?
         }
-        _ => match &a.backlash_um {
-            Some(r) => {
-                let Some((lo, hi)) = two_numbers(r) else {
-                    bail!("--backlash-um {r}: must be LO,HI in µm (two finite numbers)");
-                };
-                problem
-                    .b_range_of_um("--backlash-um", lo, hi)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?
-            }
-            None => d.b_scan(problem.model.b),
-        },
+        (None, None) => d.b_scan(problem.model.b),
     };
     let dir = out_dir(&a.problem, &problem)?;
     let bar = spinner(a.problem.quiet, "safe-range");
