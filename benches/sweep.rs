@@ -1,10 +1,11 @@
-//! Issue 2 target: one full first-order sweep of problems/paper.toml over [0.05, 2.0] ≤ 5 ms.
-//! Prints the number of branch points and corrector iterations alongside; first the machine's
+//! Issue 2 target: one full first-order sweep of problems/paper.toml over [0.05, 2.0] ≤ 5 ms
+//! (issue 16: ≤ 2 ms). Prints the number of branch points and corrector iterations alongside;
+//! also the continuation alone (no stability, no events) for the breakdown; first the machine's
 //! speed at the time (`machine_reference`, `support/reference.rs`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gearopt::config::load_problem;
-use gearopt::response::sweep;
+use gearopt::response::{sweep, trace_branch};
 use gearopt::solver::Method;
 use std::path::Path;
 
@@ -32,6 +33,10 @@ fn bench(c: &mut Criterion) {
             b.iter(|| sweep(&p.model, &p.sweep).unwrap())
         });
     }
+    // The same branch traced without stability or events: what the stability costs beside it.
+    group.bench_function("continuation_only", |b| {
+        b.iter(|| trace_branch(&base.model, &base.sweep).unwrap())
+    });
     group.finish();
 }
 
