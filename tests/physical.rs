@@ -34,6 +34,14 @@ fn close(a: f64, b: f64, what: &str) {
     );
 }
 
+/// Every one of `parts` appears in the error text `err`.
+fn mentions<S: AsRef<str>>(err: &str, parts: &[S]) {
+    for part in parts {
+        let part = part.as_ref();
+        assert!(err.contains(part), "`{part}` missing from: {err}");
+    }
+}
+
 /// `problems/differential.toml` with `--set` strings applied.
 fn differential(sets: &[&str]) -> Result<Problem, gearopt::config::ProblemError> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -89,21 +97,20 @@ fn a_design_range_below_the_minimum_backlash_is_refused() {
     let err = load(&["design.variables.backlash_um=[50.0, 200.0]"])
         .expect_err("50 µm is below the minimum")
         .to_string();
-    for part in [
-        "design.variables.backlash_um",
-        "50",
-        "gear.backlash_min_um = 76.2 µm",
-        "below the stated minimum backlash",
-    ] {
-        assert!(err.contains(part), "`{part}` missing from: {err}");
-    }
+    mentions(
+        &err,
+        &[
+            "design.variables.backlash_um",
+            "50",
+            "gear.backlash_min_um = 76.2 µm",
+            "below the stated minimum backlash",
+        ],
+    );
     // b = 0.5 is 50 µm here (b_c is the nominal half-width: 100 µm per unit of b).
     let err = load(&["design.variables={b=[0.5, 2.0]}"])
         .expect_err("b = 0.5 is below the minimum")
         .to_string();
-    for part in ["design.variables.b", "0.5", "0.76200", "76.2 µm"] {
-        assert!(err.contains(part), "`{part}` missing from: {err}");
-    }
+    mentions(&err, &["design.variables.b", "0.5", "0.76200", "76.2 µm"]);
     assert!(load(&["design.variables={b=[0.762, 2.0]}"]).is_ok());
     assert!(load(&["design.variables.backlash_um=[76.2, 150.0]"]).is_ok());
     let p = load(&[
@@ -134,14 +141,15 @@ fn the_default_backlash_scan_starts_at_the_minimum_backlash() {
     let err = differential(&[torque_only])
         .expect_err("load cases")
         .to_string();
-    for part in [
-        "--set design.variables=",
-        "gear.load_cases_nm",
-        "design.variables.torque_nm",
-        "line 81",
-    ] {
-        assert!(err.contains(part), "`{part}` missing from: {err}");
-    }
+    mentions(
+        &err,
+        &[
+            "--set design.variables=",
+            "gear.load_cases_nm",
+            "design.variables.torque_nm",
+            "line 81",
+        ],
+    );
     let (lo, hi) = scan(&[torque_only, "gear.load_cases_nm=[]"]);
     close(lo, 76.2, "scan start at 76.2 µm");
     close(hi, 2.0, "default end");
@@ -366,22 +374,23 @@ fn the_designer_summary_states_the_physical_block() {
     let text = design_physical_text(&p, p.model.b, p.model.fpm, &judged).expect("physical");
     let kv = m["peak_mesh_force_n"] / m["static_mesh_force_n"];
     assert!((m["dynamic_factor"] - kv).abs() <= 1e-9 * kv, "{m:?}");
-    for part in [
-        format!(
-            "peak λ amplitude {:.2} µm at {:.0} rpm",
-            m["peak_amp_um"], m["peak_rpm"]
-        ),
-        format!(
-            "contact margin {:.2} µm at {:.0} rpm",
-            m["contact_margin_um"], m["contact_rpm"]
-        ),
-        format!(
-            "peak mesh force {:.0} N against {:.0} N static: K_v = {kv:.2}",
-            m["peak_mesh_force_n"], m["static_mesh_force_n"]
-        ),
-    ] {
-        assert!(text.contains(&part), "`{part}` missing from: {text}");
-    }
+    mentions(
+        &text,
+        &[
+            format!(
+                "peak λ amplitude {:.2} µm at {:.0} rpm",
+                m["peak_amp_um"], m["peak_rpm"]
+            ),
+            format!(
+                "contact margin {:.2} µm at {:.0} rpm",
+                m["contact_margin_um"], m["contact_rpm"]
+            ),
+            format!(
+                "peak mesh force {:.0} N against {:.0} N static: K_v = {kv:.2}",
+                m["peak_mesh_force_n"], m["static_mesh_force_n"]
+            ),
+        ],
+    );
     // The band's pinion speeds bound the peak's and the margin's.
     for k in ["peak_rpm", "contact_rpm"] {
         assert!(
